@@ -1,0 +1,1 @@
+"""Ray-traced truth. The only subpackage that imports mitsuba / drjit."""
