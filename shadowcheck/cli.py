@@ -47,3 +47,135 @@ def doctor():
 
     with gl_context() as gl:
         click.echo(f"OpenGL       {gl.device} (GL {gl.version})")
+
+
+def _scene_arg(f):
+    return click.argument("scene", type=click.Path(dir_okay=False))(f)
+
+
+def _view_options(f):
+    f = click.option("--height", type=int, default=None, help="Film height (default: the scene's; keeps the field of view).")(f)
+    f = click.option("--width", type=int, default=None, help="Film width (default: the scene's; keeps the field of view).")(f)
+    f = click.option("--sensor", type=int, default=0, show_default=True, help="Sensor index in file order.")(f)
+    f = click.option("--no-cache", is_flag=True, help="Compute the truth afresh, without reading the reference store.")(f)
+    f = click.option("--reference", "reference_dir", type=click.Path(file_okay=False), default=None,
+                     help="Reference store folder (default: $SHADOWCHECK_REFERENCE or ./reference).")(f)
+    return f
+
+
+def _shadow_options(f):
+    from shadowcheck.config import FILTERS, SHADOW_METHODS, ShadowConfig
+
+    d = ShadowConfig()
+    opts = [
+        click.option("--method", type=click.Choice(SHADOW_METHODS), default=d.method, show_default=True,
+                     help="Shadow-map parameterisation (a point light always uses a cube map)."),
+        click.option("--resolution", type=int, default=d.resolution, show_default=True, help="Texels per map side."),
+        click.option("--cascades", type=int, default=d.cascades, show_default=True, help="Cascades for pssm methods (1..8)."),
+        click.option("--split-lambda", type=float, default=d.split_lambda, show_default=True,
+                     help="Practical split scheme weight: 1 = logarithmic, 0 = uniform."),
+        click.option("--lispsm-n", type=float, default=None, help="Override LiSPSM's optimal n (scene units)."),
+        click.option("--bias-constant", type=float, default=d.bias_constant, show_default=True,
+                     help="glPolygonOffset units (smallest depth steps)."),
+        click.option("--bias-slope", type=float, default=d.bias_slope, show_default=True,
+                     help="glPolygonOffset factor (multiples of the depth slope)."),
+        click.option("--bias-world", type=float, default=d.bias_world, show_default=True,
+                     help="Constant depth bias in scene units along the light ray."),
+        click.option("--bias-normal", type=float, default=d.bias_normal, show_default=True,
+                     help="Normal-offset bias in texels, scaled by sin(angle to light)."),
+        click.option("--receiver-plane", is_flag=True, help="Receiver-plane depth bias for filtered lookups."),
+        click.option("--filter", "filter_", type=click.Choice(FILTERS), default=d.filter, show_default=True,
+                     help="hard: one compare; pcf: N x N bilinear compares."),
+        click.option("--pcf-size", type=int, default=d.pcf_size, show_default=True, help="PCF kernel size N."),
+        click.option("--snap-texels", is_flag=True, help="Snap cascade fits to whole texels (stabilisation)."),
+    ]
+    for opt in reversed(opts):
+        f = opt(f)
+    return f
+
+
+def _config_from(kwargs) -> "ShadowConfig":
+    from shadowcheck.config import ShadowConfig
+
+    return ShadowConfig(
+        method=kwargs["method"], resolution=kwargs["resolution"], cascades=kwargs["cascades"],
+        split_lambda=kwargs["split_lambda"], lispsm_n=kwargs["lispsm_n"], bias_constant=kwargs["bias_constant"],
+        bias_slope=kwargs["bias_slope"], bias_world=kwargs["bias_world"], bias_normal=kwargs["bias_normal"],
+        receiver_plane=kwargs["receiver_plane"], filter=kwargs["filter_"], pcf_size=kwargs["pcf_size"],
+        snap_texels=kwargs["snap_texels"],
+    )
+
+
+def _load(path):
+    from shadowcheck.truth.loader import load_scene
+
+    return load_scene(path)
+
+
+def _warn(message):
+    if message:
+        click.echo(f"shadowcheck: warning: {message}", err=True)
+
+
+@main.command()
+@_scene_arg
+@_view_options
+@click.option("--ao-radius", type=float, default=None, help="Also trace ambient occlusion within this world radius.")
+@click.option("--ao-samples", type=int, default=64, show_default=True, help="AO samples per pixel.")
+@click.option("--ao-seed", type=int, default=0, show_default=True, help="AO sequence seed.")
+@click.option("--out", type=click.Path(dir_okay=False), required=True, help="The .npz to write.")
+def truth(scene, sensor, width, height, no_cache, reference_dir, ao_radius, ao_samples, ao_seed, out):
+    """Ray-trace the exact truth of one view and write it as .npz."""
+    import time
+
+    from shadowcheck.buffers import Truth
+    from shadowcheck.compare import select
+    from shadowcheck.truth.trace import TruthScene
+    from shadowcheck.truth_file import save_truth
+
+    if ao_radius is not None:
+        from shadowcheck.config import AOTruthConfig
+
+        ao_cfg = AOTruthConfig(radius=ao_radius, samples=ao_samples, seed=ao_seed)
+    sc = _load(scene)
+    view, _ = select(sc, sensor, None, width, height)
+    start = time.perf_counter()
+    with TruthScene(sc) as ts:
+        gb = ts.gbuffer(view)
+        lights = {light.index: ts.light(gb, light) for light in sc.lights}
+        ao = ts.ao(gb, radius=ao_cfg.radius, samples=ao_cfg.samples, seed=ao_cfg.seed) if ao_radius is not None else None
+    t = Truth(gbuffer=gb, lights=lights, ao=ao, seconds=time.perf_counter() - start)
+    save_truth(out, t)
+    click.echo(f"wrote {out}: {view.width}x{view.height}, {len(lights)} light(s){', AO' if ao else ''}, {t.seconds:.2f} s")
+
+
+@main.command()
+@_scene_arg
+@_view_options
+@click.option("--light", "light_index", type=int, default=0, show_default=True, help="Light index (shadow-casting emitters in file order).")
+@_shadow_options
+@click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None, help="Write the result object here.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None, help="Write PNGs and a report page here.")
+def compare(scene, sensor, width, height, no_cache, reference_dir, light_index, json_path, out_dir, **kwargs):
+    """Compare a shadow-mapped raster of one view and light with the ray-traced truth."""
+    from shadowcheck import compare as cmp
+    from shadowcheck.reference import ReferenceStore
+    from shadowcheck.table import print_compare
+
+    config = _config_from(kwargs)
+    sc = _load(scene)
+    view, light = cmp.select(sc, sensor, light_index, width, height)
+    store = ReferenceStore(reference_dir)
+    truth_gb, truth_light, info = cmp.shadow_truth(sc, view, light, store=store, use_cache=not no_cache)
+    _warn(info.warning)
+    raster = cmp.shadow_raster(sc, view, light, config)
+    record, pixel_images = cmp.result_record(sc, sensor, view, light, config, truth_gb, truth_light, raster, info)
+    print_compare(record)
+    if json_path:
+        from shadowcheck.truth_file import write_atomic
+
+        data = cmp.dumps(record).encode()
+        write_atomic(json_path, lambda f: f.write(data))
+    if out_dir:
+        written = cmp.write_outputs(out_dir, light, truth_gb, truth_light, raster, pixel_images, record)
+        click.echo(f"wrote {len(written)} files to {out_dir}")

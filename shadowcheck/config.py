@@ -79,3 +79,60 @@ class ShadowConfig:
         if unknown:
             raise InputError(f"unknown shadow-map option(s): {', '.join(unknown)}")
         return cls(**values)
+
+
+AO_METHODS = ("crytek", "hemisphere", "gtao")
+MAX_AO_SAMPLES = 65536
+
+
+def _finite_positive(flag: str, value) -> None:
+    if not (isinstance(value, (int, float)) and value == value and 0 < value < 1e9):
+        raise InputError(f"--{flag} {value}: must be a finite number > 0")
+
+
+@dataclass(frozen=True)
+class AOTruthConfig:
+    """Ray-traced AO: world radius R, samples per pixel, sequence seed."""
+
+    radius: float = 0.5
+    samples: int = 64
+    seed: int = 0
+
+    def __post_init__(self):
+        _finite_positive("ao-radius", self.radius)
+        if not isinstance(self.samples, int) or not 1 <= self.samples <= MAX_AO_SAMPLES:
+            raise InputError(f"--ao-samples {self.samples}: must be an integer in [1, {MAX_AO_SAMPLES}]")
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise InputError(f"--ao-seed {self.seed}: must be an integer >= 0")
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class SSAOConfig:
+    """Screen-space AO on the raster side. radius is in scene units (the truth's R);
+    samples per pixel (directions x steps for gtao); bias in scene units; blur is
+    the half-width in pixels of the depth-aware blur (0: none)."""
+
+    method: str = "gtao"
+    radius: float = 0.5
+    samples: int = 16
+    bias: float = 0.01
+    blur: int = 2
+    blur_depth_sigma: float = 0.05
+
+    def __post_init__(self):
+        if self.method not in AO_METHODS:
+            raise InputError(f"--method {self.method}: unknown AO method (choose from {', '.join(AO_METHODS)})")
+        _finite_positive("radius", self.radius)
+        if not isinstance(self.samples, int) or not 1 <= self.samples <= 256:
+            raise InputError(f"--samples {self.samples}: must be an integer in [1, 256]")
+        if not (self.bias == self.bias and 0 <= self.bias < 1e9):
+            raise InputError(f"--bias {self.bias}: must be a finite number >= 0")
+        if not isinstance(self.blur, int) or not 0 <= self.blur <= 16:
+            raise InputError(f"--blur {self.blur}: must be an integer in [0, 16]")
+        _finite_positive("blur-depth-sigma", self.blur_depth_sigma)
+
+    def as_dict(self) -> dict:
+        return asdict(self)

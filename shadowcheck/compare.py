@@ -1,0 +1,149 @@
+"""One comparison: scene -> truth (cached) + raster(config) -> metrics -> result.
+
+This is the composition the CLI's `compare` and the sweeps share; it holds no
+rendering code itself.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from shadowcheck import images
+from shadowcheck.buffers import GBuffer, LightTruth, ShadowRaster, Truth
+from shadowcheck.config import ShadowConfig
+from shadowcheck.errors import InputError
+from shadowcheck.metrics.alignment import alignment
+from shadowcheck.metrics.shadow import shadow_metrics
+from shadowcheck.provenance import machine, package_versions
+from shadowcheck.reference import ReferenceStore, entry_key
+from shadowcheck.scene import Light, Scene, View
+from shadowcheck.truth_file import write_atomic
+
+
+@dataclass
+class TruthInfo:
+    cached: bool
+    seconds: float  # spent computing truth in this run (0 when read from the store)
+    key: str
+    warning: str | None = None
+
+
+def select(scene: Scene, sensor: int, light_index: int | None, width: int | None, height: int | None):
+    """The view (resized as asked) and light of a run; bad indices and sizes are InputErrors."""
+    view = scene.view(sensor)
+    for name, value in (("width", width), ("height", height)):
+        if value is not None and not 1 <= value <= 16384:
+            raise InputError(f"--{name} {value}: must be in [1, 16384]")
+    view = view.resized(width, height)
+    if light_index is None:
+        return view, None
+    if not scene.lights:
+        ignored = f" (ignored: {', '.join(scene.ignored_emitters)})" if scene.ignored_emitters else ""
+        raise InputError(f"{scene.path}: the scene has no point, spot or directional light{ignored}")
+    return view, scene.light(light_index)
+
+
+def shadow_truth(scene: Scene, view: View, light: Light, *, store: ReferenceStore | None, use_cache: bool = True):
+    """G-buffer and light truth for one (scene, view, light), from the store when possible."""
+    key, spec = entry_key(scene.content_hash, view, light)
+    warning = None
+    if store is not None and use_cache:
+        found = store.get(key)
+        warning = found.warning
+        if found.truth is not None and light.index in found.truth.lights:
+            return found.truth.gbuffer, found.truth.lights[light.index], TruthInfo(True, 0.0, key, warning)
+    from shadowcheck.truth.trace import TruthScene
+
+    start = time.perf_counter()
+    with TruthScene(scene) as ts:
+        gb = ts.gbuffer(view)
+        lt = ts.light(gb, light)
+    seconds = time.perf_counter() - start
+    if store is not None:
+        store.put(key, Truth(gbuffer=gb, lights={light.index: lt}, seconds=seconds), spec, {"scene": scene.path})
+    return gb, lt, TruthInfo(False, seconds, key, warning)
+
+
+def shadow_raster(scene: Scene, view: View, light: Light, config: ShadowConfig, gl=None) -> ShadowRaster:
+    """Shadow-mapped raster of one view and light (creates a GL context unless given one)."""
+    from shadowcheck.raster.context import gl_context
+    from shadowcheck.raster.gbuffer import RasterScene
+
+    if gl is None:
+        with gl_context() as own:
+            return shadow_raster(scene, view, light, config, own)
+    with RasterScene(gl, scene) as rs:
+        return rs.shadow(view, light, config)
+
+
+def result_record(scene: Scene, sensor: int, view: View, light: Light, config: ShadowConfig, truth_gb: GBuffer,
+                  truth_light: LightTruth, raster: ShadowRaster, info: TruthInfo) -> tuple[dict, dict]:
+    """The JSON object of design.md (and the per-pixel metric images)."""
+    metrics, pixel_images = shadow_metrics(truth_gb, truth_light, raster, light)
+    record = {
+        "scene": scene.path,
+        "scene_hash": scene.content_hash,
+        "sensor": sensor,
+        "light": light.index,
+        "light_name": light.name,
+        "light_type": light.kind,
+        "width": view.width,
+        "height": view.height,
+        "config": config.as_dict(),
+        "metrics": metrics,
+        "alignment": alignment(truth_gb, raster.gbuffer),
+        "timing": {
+            "truth_s": info.seconds,
+            "truth_cached": info.cached,
+            "raster_s": float(sum(raster.timings.values())),
+            "raster_passes": dict(raster.timings),
+            "timer": raster.timer,
+            "device": raster.device,
+        },
+        "truth_key": info.key,
+        "machine": machine(),
+        "versions": package_versions(),
+    }
+    return record, pixel_images
+
+
+def write_outputs(out_dir: Path, view_light, truth_gb: GBuffer, truth_light: LightTruth, raster: ShadowRaster,
+                  pixel_images: dict, record: dict) -> list[Path]:
+    """PNGs (truth, raster, error overlay, error classes, aliasing factor) and result.json."""
+    light = view_light
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    def png(name, rgb):
+        images.save_png(out_dir / name, rgb)
+        written.append(out_dir / name)
+
+    png("truth.png", images.shaded(truth_gb, images.truth_visibility(truth_light.state), light))
+    png("raster.png", images.shaded(raster.gbuffer, raster.visibility, light))
+    png("error.png", images.error_overlay(truth_gb, truth_light.state, raster.visibility, pixel_images["mask"], light))
+    png("classes.png", images.class_overlay(truth_gb, pixel_images["classes"], light))
+    m = np.where(pixel_images["mask"], pixel_images["aliasing_factor"], np.nan)
+    images.save_heatmap(out_dir / "aliasing_factor.png", m, label="screen pixels per shadow-map texel (m)")
+    written.append(out_dir / "aliasing_factor.png")
+    data = json.dumps(record, indent=2, default=_json_default).encode()
+    write_atomic(out_dir / "result.json", lambda f: f.write(data))
+    written.append(out_dir / "result.json")
+    return written
+
+
+def _json_default(value):
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def dumps(record: dict) -> str:
+    return json.dumps(record, indent=2, default=_json_default)

@@ -1,0 +1,1 @@
+"""Pure numpy / scikit-image metrics. No renderer imports here."""

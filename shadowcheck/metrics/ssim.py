@@ -1,0 +1,26 @@
+"""SSIM exactly as design.md defines it (explicit data_range, Gaussian weights,
+population covariance, float images)."""
+
+from __future__ import annotations
+
+import numpy as np
+from skimage.metrics import structural_similarity
+
+from shadowcheck.metrics.tolerances import SSIM_SIGMA
+
+
+def ssim(reference: np.ndarray, test: np.ndarray, *, data_range: float = 1.0) -> float:
+    """SSIM of two (H, W) float images with values in a range of width `data_range`.
+
+    Never call this on 0/1 uint8 images: scikit-image would assume a range of 255.
+    Images smaller than the 7x7 support window get a plain equality score.
+    """
+    a = np.asarray(reference, np.float64)
+    b = np.asarray(test, np.float64)
+    if min(a.shape) < 7:
+        return float(np.mean(np.isclose(a, b)))
+    return float(
+        structural_similarity(
+            a, b, data_range=data_range, gaussian_weights=True, sigma=SSIM_SIGMA, use_sample_covariance=False
+        )
+    )
