@@ -1,0 +1,433 @@
+"""Light-space matrices for shadow maps (numpy only, float64).
+
+Every shadow map in the project is described by a `LightSpace`: an OpenGL view
+matrix (scene frame -> light eye frame, looking along -z), an OpenGL clip matrix,
+and the texture matrix ``T = BIAS @ proj @ view`` that maps a scene-frame point
+to shadow-map coordinates (u, v, depth) in [0, 1] after the perspective divide
+(depth = GL window depth with the default glDepthRange(0, 1)).
+
+Building blocks, each a pure function so that the methods the project adds
+(cascades, LiSPSM, cube faces) are compositions of the same pieces:
+
+- `box_corners`, `stable_up`, `light_look_at`: frames;
+- `spot_light_space`: one perspective map for a spot light;
+- `view_frustum_corners`, `depth_range_of_points`: the camera's view volume,
+  optionally clipped to a depth range;
+- `fit_ortho`: an orthographic light frustum around a set of points,
+  intersected with the scene bounds in light x/y, with a z range covering the
+  whole scene (so every caster that can shadow a visible receiver is inside);
+- `directional_light_space`: `fit_ortho` applied to the whole view frustum;
+- `pssm_splits` + `cascade_light_spaces`: parallel-split cascades, one
+  `fit_ortho` per split;
+- `cube_face_views` + `cube_light_spaces`: six 90-degree faces for a point light.
+
+A new method (LiSPSM) only has to produce a `LightSpace` (its warp goes into
+`proj`); the renderer consumes nothing else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from shadowcheck.camera import gl_projection_matrix, gl_view_matrix, look_at, orthographic, perspective
+from shadowcheck.errors import InputError
+from shadowcheck.scene import Light, View
+
+# --- named tolerances and fractions (one place) -------------------------------------------
+
+#: Near plane of a spot / cube map as a fraction of its far plane (lower limit): keeps
+#: depth precision bounded (24-bit depth resolves about 2^-24 * far / NEAR_FRACTION
+#: scene units at the far plane).
+NEAR_FRACTION = 1e-3
+#: Relative margin added to fitted ranges so that points exactly on the scene bounds
+#: stay strictly inside the light frustum after float32 rounding.
+FIT_MARGIN = 1e-4
+#: Largest spot cutoff that one perspective map can cover (fov = 2 * cutoff < 180).
+MAX_SPOT_CUTOFF_DEG = 85.0
+
+#: Maps clip coordinates [-1, 1]^3 to texture coordinates / window depth [0, 1]^3.
+BIAS = np.array(
+    [
+        [0.5, 0.0, 0.0, 0.5],
+        [0.0, 0.5, 0.0, 0.5],
+        [0.0, 0.0, 0.5, 0.5],
+        [0.0, 0.0, 0.0, 1.0],
+    ]
+)
+
+#: GL cube-map face order and the look-at frames that make a face's rendered image
+#: agree with `texture(samplerCube, direction)` (+X, -X, +Y, -Y, +Z, -Z).
+CUBE_FACES = (
+    (np.array([1.0, 0.0, 0.0]), np.array([0.0, -1.0, 0.0])),
+    (np.array([-1.0, 0.0, 0.0]), np.array([0.0, -1.0, 0.0])),
+    (np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])),
+    (np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, -1.0])),
+    (np.array([0.0, 0.0, 1.0]), np.array([0.0, -1.0, 0.0])),
+    (np.array([0.0, 0.0, -1.0]), np.array([0.0, -1.0, 0.0])),
+)
+
+
+@dataclass(frozen=True, eq=False)
+class LightSpace:
+    """One shadow map's matrices (float64).
+
+    kind: 'perspective' or 'orthographic' (how `proj` maps depth).
+    view: (4, 4) scene frame -> light eye frame (OpenGL: looking along -z).
+    proj: (4, 4) OpenGL clip matrix. near / far: its clip planes (eye-space distances
+    along the light's -z axis). origin: (3,) the light position (perspective) or the
+    light-view origin (orthographic); direction: (3,) unit vector the light travels
+    along its axis. cutoff_deg: spot cone half-angle (0 = no cone test).
+    """
+
+    kind: str
+    view: np.ndarray
+    proj: np.ndarray
+    near: float
+    far: float
+    origin: np.ndarray
+    direction: np.ndarray
+    cutoff_deg: float = 0.0
+
+    @property
+    def view_proj(self) -> np.ndarray:
+        return self.proj @ self.view
+
+    @property
+    def texture_matrix(self) -> np.ndarray:
+        """T = BIAS @ proj @ view: scene point -> (u, v, depth, w); divide by w."""
+        return BIAS @ self.proj @ self.view
+
+
+# --- small helpers --------------------------------------------------------------------------
+
+
+def box_corners(lo, hi) -> np.ndarray:
+    """The 8 corners of an axis-aligned box, (8, 3) float64."""
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    idx = np.array([[(k >> a) & 1 for a in range(3)] for k in range(8)], dtype=bool)
+    return np.where(idx, hi, lo)
+
+
+def stable_up(direction) -> np.ndarray:
+    """An up vector for `look_at` that is well away from `direction`: the world axis
+    least aligned with it (the first one on ties)."""
+    d = np.asarray(direction, np.float64)
+    up = np.zeros(3)
+    up[int(np.argmin(np.abs(d)))] = 1.0
+    return up
+
+
+def light_look_at(origin, direction) -> np.ndarray:
+    """View matrix of a light at `origin` looking along `direction` (roll from `stable_up`)."""
+    origin = np.asarray(origin, np.float64)
+    d = np.asarray(direction, np.float64)
+    d = d / np.linalg.norm(d)
+    return look_at(origin, origin + d, stable_up(d))
+
+
+def transform_points(m: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Apply a 4x4 matrix to (..., 3) points; returns homogeneous (..., 4) float64."""
+    p = np.asarray(points, np.float64)
+    return p @ m[:, :3].T + m[:, 3]
+
+
+def project(m: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Apply a 4x4 projective matrix to (..., 3) points and divide by w: (..., 3)."""
+    h = transform_points(m, points)
+    return h[..., :3] / h[..., 3:4]
+
+
+def distance_to_box(point, lo, hi) -> float:
+    """Euclidean distance from a point to an axis-aligned box (0 inside)."""
+    p = np.asarray(point, np.float64)
+    gap = np.maximum(np.maximum(np.asarray(lo) - p, p - np.asarray(hi)), 0.0)
+    return float(np.linalg.norm(gap))
+
+
+def _grow(lo: float, hi: float, margin: float = FIT_MARGIN) -> tuple[float, float]:
+    pad = margin * max(hi - lo, abs(lo), abs(hi), 1e-12)
+    return lo - pad, hi + pad
+
+
+# --- spot lights ----------------------------------------------------------------------------
+
+
+def perspective_range(origin, lo, hi, cos_cone: float = 1.0, *, near_fraction: float = NEAR_FRACTION) -> tuple[float, float]:
+    """Near/far for a perspective light map at `origin` over the box [lo, hi].
+
+    far = distance to the farthest box corner (plus FIT_MARGIN), which bounds the
+    axial depth of every point of the box. near = max(near_fraction * far,
+    distance to the box * cos_cone): a point of the box inside a cone of half-angle
+    acos(cos_cone) lies at least that far along the axis, so the near plane never
+    clips a receiver or caster the light can reach.
+    """
+    corners = box_corners(lo, hi)
+    far = float(np.max(np.linalg.norm(corners - np.asarray(origin, np.float64), axis=1)))
+    far = max(far, 1e-6) * (1.0 + FIT_MARGIN)
+    near_box = distance_to_box(origin, lo, hi) * cos_cone * (1.0 - FIT_MARGIN)
+    return max(near_fraction * far, near_box), far
+
+
+def spot_light_space(light: Light, bounds: tuple[np.ndarray, np.ndarray], *, near_fraction: float = NEAR_FRACTION) -> LightSpace:
+    """Perspective map of a spot light: fov = 2 * cutoff, square, near/far fitted to
+    the scene bounds (`perspective_range`)."""
+    if light.kind != "spot":
+        raise InputError(f"light {light.index} ({light.name}): expected a spot light, got {light.kind}")
+    if not 0.0 < light.cutoff_deg <= MAX_SPOT_CUTOFF_DEG:
+        raise InputError(
+            f"light {light.index} ({light.name}): spot cutoff {light.cutoff_deg} deg must be in (0, {MAX_SPOT_CUTOFF_DEG}]"
+            " for one perspective shadow map"
+        )
+    origin = np.asarray(light.position, np.float64)
+    d = np.asarray(light.direction, np.float64)
+    d = d / np.linalg.norm(d)
+    near, far = perspective_range(origin, *bounds, np.cos(np.radians(light.cutoff_deg)), near_fraction=near_fraction)
+    return LightSpace(
+        kind="perspective",
+        view=light_look_at(origin, d),
+        proj=perspective(2.0 * light.cutoff_deg, 1.0, near, far),
+        near=near,
+        far=far,
+        origin=origin,
+        direction=d,
+        cutoff_deg=float(light.cutoff_deg),
+    )
+
+
+# --- point lights: cube faces ---------------------------------------------------------------
+
+
+def cube_face_views(origin) -> list[np.ndarray]:
+    """The six GL cube-map face view matrices (+X, -X, +Y, -Y, +Z, -Z) at `origin`."""
+    origin = np.asarray(origin, np.float64)
+    return [look_at(origin, origin + axis, up) for axis, up in CUBE_FACES]
+
+
+def cube_light_spaces(light: Light, bounds: tuple[np.ndarray, np.ndarray], *, near_fraction: float = NEAR_FRACTION) -> list[LightSpace]:
+    """Six 90-degree perspective maps of a point light (GL face order), sharing one
+    near/far fitted to the scene bounds like a spot light's (cone = the face's
+    corner direction, cos = 1/sqrt(3))."""
+    if light.kind != "point":
+        raise InputError(f"light {light.index} ({light.name}): expected a point light, got {light.kind}")
+    origin = np.asarray(light.position, np.float64)
+    near, far = perspective_range(origin, *bounds, 1.0 / np.sqrt(3.0), near_fraction=near_fraction)
+    proj = perspective(90.0, 1.0, near, far)
+    return [
+        LightSpace("perspective", v, proj, near, far, origin, axis.copy())
+        for v, (axis, _) in zip(cube_face_views(origin), CUBE_FACES)
+    ]
+
+
+def cube_face_of(directions: np.ndarray) -> np.ndarray:
+    """GL cube face index (0..5 = +X, -X, +Y, -Y, +Z, -Z) of (..., 3) directions
+    (major axis; ties go to x, then y, as the GLSL `cube_face` does)."""
+    d = np.asarray(directions, np.float64)
+    a = np.abs(d)
+    axis = np.where((a[..., 0] >= a[..., 1]) & (a[..., 0] >= a[..., 2]), 0, np.where(a[..., 1] >= a[..., 2], 1, 2))
+    comp = np.take_along_axis(d, axis[..., None], axis=-1)[..., 0]
+    return 2 * axis + (comp < 0)
+
+
+# --- the camera's view volume ---------------------------------------------------------------
+
+
+def view_frustum_corners(view: View, near: float | None = None, far: float | None = None) -> np.ndarray:
+    """The 8 corners (scene frame, (8, 3)) of the camera's view volume between the
+    eye depths `near` and `far` (default: the view's clip planes). Built by
+    unprojecting the clip-space corners with the project's one camera model, so
+    principal point and orthographic scale are honoured. Corners 0..3 lie on the
+    near plane, 4..7 on the far plane."""
+    n0, f0 = view.near, view.far
+    near = n0 if near is None else near
+    far = f0 if far is None else far
+    inv = np.linalg.inv(gl_projection_matrix(view) @ gl_view_matrix(view))
+    xy = np.array([[-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]])
+    ndc_n = np.concatenate([xy, -np.ones((4, 1))], axis=1)
+    ndc_f = np.concatenate([xy, np.ones((4, 1))], axis=1)
+    pn, pf = project(inv, ndc_n), project(inv, ndc_f)
+    # Eye depth is linear along every frustum edge (perspective and orthographic alike).
+    s_near = (near - n0) / (f0 - n0)
+    s_far = (far - n0) / (f0 - n0)
+    return np.concatenate([pn + (pf - pn) * s_near, pn + (pf - pn) * s_far])
+
+
+def depth_range_of_points(view: View, points: np.ndarray) -> tuple[float, float]:
+    """Range of the view-axis depth (distance along the camera's forward axis) of points."""
+    z = (np.asarray(points, np.float64) - view.eye) @ view.forward
+    return float(z.min()), float(z.max())
+
+
+def visible_depth_range(view: View, bounds: tuple[np.ndarray, np.ndarray]) -> tuple[float, float] | None:
+    """The view's [near, far] clipped to the depth range of the scene bounds; None when
+    the scene lies entirely outside the view's depth range."""
+    zmin, zmax = depth_range_of_points(view, box_corners(*bounds))
+    n, f = max(view.near, zmin), min(view.far, zmax)
+    return (n, f) if f > n else None
+
+
+# --- directional lights: orthographic fit ---------------------------------------------------
+
+
+def directional_view(direction, bounds: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """Light view matrix of a directional light: looking along `direction` from
+    outside the scene bounds (the origin only sets where eye z = 0)."""
+    lo, hi = (np.asarray(b, np.float64) for b in bounds)
+    d = np.asarray(direction, np.float64)
+    d = d / np.linalg.norm(d)
+    centre = 0.5 * (lo + hi)
+    radius = 0.5 * float(np.linalg.norm(hi - lo))
+    return light_look_at(centre - d * (radius + 1.0), d)
+
+
+def fit_ortho(light_view: np.ndarray, points: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, float, float]:
+    """Orthographic clip matrix for `light_view` around `points` (e.g. a view frustum),
+    intersected with the scene bounds in light x/y; the z range covers the whole
+    scene bounds so that every caster between the light and a receiver is inside.
+    Returns (proj, near, far). Falls back to the bounds alone when the two x/y
+    ranges do not overlap."""
+    pts = transform_points(light_view, points)[:, :3]
+    box = transform_points(light_view, box_corners(*bounds))[:, :3]
+    lo_b, hi_b = box.min(axis=0), box.max(axis=0)
+    lo = np.maximum(pts.min(axis=0), lo_b)
+    hi = np.minimum(pts.max(axis=0), hi_b)
+    if np.any(hi[:2] <= lo[:2]):
+        lo, hi = lo_b, hi_b
+    x0, x1 = _grow(lo[0], hi[0])
+    y0, y1 = _grow(lo[1], hi[1])
+    near, far = _grow(-hi_b[2], -lo_b[2])  # eye looks along -z
+    return orthographic(x0, x1, y0, y1, near, far), near, far
+
+
+def directional_light_space(light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray]) -> LightSpace:
+    """One orthographic map of a directional light fitted to the camera's view
+    volume (clipped to the scene's depth range) and the scene bounds (`fit_ortho`)."""
+    if light.kind != "directional":
+        raise InputError(f"light {light.index} ({light.name}): expected a directional light, got {light.kind}")
+    d = np.asarray(light.direction, np.float64)
+    d = d / np.linalg.norm(d)
+    v = directional_view(d, bounds)
+    rng = visible_depth_range(view, bounds)
+    pts = view_frustum_corners(view, *rng) if rng else box_corners(*bounds)
+    proj, near, far = fit_ortho(v, pts, bounds)
+    return LightSpace("orthographic", v, proj, near, far, np.linalg.inv(v)[:3, 3], d)
+
+
+# --- cascades (PSSM) ------------------------------------------------------------------------
+
+
+def pssm_splits(near: float, far: float, count: int, split_lambda: float) -> np.ndarray:
+    """Parallel-split distances C_0..C_m (m = count), float64 (m + 1,):
+    C_i = lambda * n * (f / n)^(i / m) + (1 - lambda) * (n + (f - n) * i / m).
+    C_0 = near and C_m = far exactly."""
+    if not (0 < near < far) or count < 1 or not 0.0 <= split_lambda <= 1.0:
+        raise InputError(f"pssm splits need 0 < near < far, count >= 1, lambda in [0, 1] (got {near}, {far}, {count}, {split_lambda})")
+    i = np.arange(count + 1, dtype=np.float64) / count
+    c = split_lambda * near * (far / near) ** i + (1.0 - split_lambda) * (near + (far - near) * i)
+    c[0], c[-1] = near, far
+    return c
+
+
+def cascade_light_spaces(
+    light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray], count: int, split_lambda: float
+) -> tuple[list[LightSpace], np.ndarray]:
+    """One orthographic map per PSSM split of the visible depth range. Returns the
+    light spaces and the split distances (view-axis depths, (count + 1,))."""
+    if light.kind != "directional":
+        raise InputError(f"light {light.index} ({light.name}): cascades need a directional light, got {light.kind}")
+    d = np.asarray(light.direction, np.float64)
+    d = d / np.linalg.norm(d)
+    v = directional_view(d, bounds)
+    rng = visible_depth_range(view, bounds) or (view.near, view.far)
+    splits = pssm_splits(rng[0], rng[1], count, split_lambda)
+    spaces = []
+    for a, b in zip(splits[:-1], splits[1:]):
+        proj, near, far = fit_ortho(v, view_frustum_corners(view, a, b), bounds)
+        spaces.append(LightSpace("orthographic", v, proj, near, far, np.linalg.inv(v)[:3, 3], d))
+    return spaces, splits
+
+
+# --- one entry point ------------------------------------------------------------------------
+
+
+def light_spaces(light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray]) -> list[LightSpace]:
+    """The maps a light gets with the 'uniform' method: a spot one perspective map,
+    a directional one orthographic fit, a point light six cube faces."""
+    if light.kind == "spot":
+        return [spot_light_space(light, bounds)]
+    if light.kind == "directional":
+        return [directional_light_space(light, view, bounds)]
+    if light.kind == "point":
+        return cube_light_spaces(light, bounds)
+    raise InputError(f"light {light.index} ({light.name}): unsupported light kind {light.kind!r}")
+
+
+# --- per-point quantities (shared by the renderer's report and its shaders) -----------------
+
+
+def map_coords(t: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(u, v, depth) in [0, 1] of (..., 3) points under texture matrix t."""
+    return project(t, points)
+
+
+def depth_derivative(t: np.ndarray, points: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """d(depth)/ds along unit `directions` at `points` (exact derivative of the
+    projective map: (T_z.d * w - z * T_w.d) / w^2), (...,)."""
+    c = transform_points(t, points)
+    dc = np.asarray(directions, np.float64) @ t[:, :3].T
+    return (dc[..., 2] * c[..., 3] - c[..., 2] * dc[..., 3]) / c[..., 3] ** 2
+
+
+def orthonormal_basis(directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors perpendicular to each of (..., 3) unit directions (and to
+    each other). Same construction as the GLSL `perp_basis`."""
+    d = np.asarray(directions, np.float64)
+    a = np.abs(d)
+    helper = np.zeros_like(d)
+    # the world axis least aligned with d (ties: x, then y)
+    k = np.where((a[..., 0] <= a[..., 1]) & (a[..., 0] <= a[..., 2]), 0, np.where(a[..., 1] <= a[..., 2], 1, 2))
+    np.put_along_axis(helper, k[..., None], 1.0, axis=-1)
+    e1 = np.cross(d, helper)
+    e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
+    return e1, np.cross(d, e1)
+
+
+def texel_jacobian(t: np.ndarray, resolution: float, points: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
+    """Derivatives of the texel coordinates (u * res, v * res) along e1, e2 at points:
+    (..., 2, 2) with [..., :, k] = d(texel)/d(e_k)."""
+    c = transform_points(t, points)
+    cols = []
+    for e in (e1, e2):
+        dc = np.asarray(e, np.float64) @ t[:, :3].T
+        cols.append(resolution * (dc[..., :2] * c[..., 3:4] - c[..., :2] * dc[..., 3:4]) / c[..., 3:4] ** 2)
+    return np.stack(cols, axis=-1)
+
+
+def texel_world_size(t: np.ndarray, resolution: float, points: np.ndarray, light_dirs: np.ndarray) -> np.ndarray:
+    """World width of one shadow-map texel at each point, measured perpendicular to
+    the light ray: sqrt of the area one texel covers in the plane perpendicular to
+    `light_dirs` (= 1 / sqrt|det J|, J the texel Jacobian in that plane). For an
+    orthographic map this is sqrt(width_x * width_y / res^2) everywhere."""
+    e1, e2 = orthonormal_basis(light_dirs)
+    j = texel_jacobian(t, resolution, points, e1, e2)
+    det = j[..., 0, 0] * j[..., 1, 1] - j[..., 0, 1] * j[..., 1, 0]
+    with np.errstate(divide="ignore"):
+        return 1.0 / np.sqrt(np.abs(det))
+
+
+def plane_depth_slope(t: np.ndarray, resolution: float, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """max(|dz/dx|, |dz/dy|) of the window depth of the plane through `points` with
+    `normals`, per shadow-map pixel: the m of glPolygonOffset for that plane (a
+    planar polygon's window depth is linear in window x/y, so m is exact). inf where
+    the light sees the plane edge-on."""
+    e1, e2 = orthonormal_basis(normals)
+    j = texel_jacobian(t, resolution, points, e1, e2)
+    dz = np.stack([depth_derivative(t, points, e1), depth_derivative(t, points, e2)], axis=-1)
+    det = j[..., 0, 0] * j[..., 1, 1] - j[..., 0, 1] * j[..., 1, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # dz/d(texel) = dz/de @ inv(J)
+        gx = (dz[..., 0] * j[..., 1, 1] - dz[..., 1] * j[..., 1, 0]) / det
+        gy = (-dz[..., 0] * j[..., 0, 1] + dz[..., 1] * j[..., 0, 0]) / det
+        m = np.maximum(np.abs(gx), np.abs(gy))
+    return np.where(np.abs(det) > 0, m, np.inf)
