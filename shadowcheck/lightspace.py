@@ -281,12 +281,31 @@ def directional_view(direction, bounds: tuple[np.ndarray, np.ndarray]) -> np.nda
     return light_look_at(centre - d * (radius + 1.0), d)
 
 
-def fit_ortho(light_view: np.ndarray, points: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, float, float]:
+#: Texel sizes of snapped maps are quantized to powers of 2^(1/SNAP_STEPS_PER_OCTAVE).
+SNAP_STEPS_PER_OCTAVE = 8
+
+
+def snap_to_texels(lo: float, hi: float, resolution: int) -> tuple[float, float]:
+    """Grow [lo, hi] (a light-space x or y range) to `resolution` texels of a quantized
+    size (the next power of 2^(1/8) >= (hi - lo) / (resolution - 1): at most 9 % larger)
+    whose edges sit on integer multiples of that size. The texel grid then stays put
+    while the fitted range moves or changes size a little (no shadow-edge
+    shimmering); it still covers [lo, hi]."""
+    raw = (hi - lo) / (resolution - 1)
+    texel = 2.0 ** (np.ceil(np.log2(raw) * SNAP_STEPS_PER_OCTAVE) / SNAP_STEPS_PER_OCTAVE)
+    start = np.floor(lo / texel) * texel
+    return float(start), float(start + texel * resolution)
+
+
+def fit_ortho(
+    light_view: np.ndarray, points: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], *, snap_resolution: int | None = None
+) -> tuple[np.ndarray, float, float]:
     """Orthographic clip matrix for `light_view` around `points` (e.g. a view frustum),
     intersected with the scene bounds in light x/y; the z range covers the whole
     scene bounds so that every caster between the light and a receiver is inside.
     Returns (proj, near, far). Falls back to the bounds alone when the two x/y
-    ranges do not overlap."""
+    ranges do not overlap. snap_resolution: align x/y to that many texels
+    (`snap_to_texels`)."""
     pts = transform_points(light_view, points)[:, :3]
     box = transform_points(light_view, box_corners(*bounds))[:, :3]
     lo_b, hi_b = box.min(axis=0), box.max(axis=0)
@@ -296,11 +315,16 @@ def fit_ortho(light_view: np.ndarray, points: np.ndarray, bounds: tuple[np.ndarr
         lo, hi = lo_b, hi_b
     x0, x1 = _grow(lo[0], hi[0])
     y0, y1 = _grow(lo[1], hi[1])
+    if snap_resolution:
+        x0, x1 = snap_to_texels(x0, x1, snap_resolution)
+        y0, y1 = snap_to_texels(y0, y1, snap_resolution)
     near, far = _grow(-hi_b[2], -lo_b[2])  # eye looks along -z
     return orthographic(x0, x1, y0, y1, near, far), near, far
 
 
-def directional_light_space(light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray]) -> LightSpace:
+def directional_light_space(
+    light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray], *, snap_resolution: int | None = None
+) -> LightSpace:
     """One orthographic map of a directional light fitted to the camera's view
     volume (clipped to the scene's depth range) and the scene bounds (`fit_ortho`)."""
     if light.kind != "directional":
@@ -310,7 +334,7 @@ def directional_light_space(light: Light, view: View, bounds: tuple[np.ndarray, 
     v = directional_view(d, bounds)
     rng = visible_depth_range(view, bounds)
     pts = view_frustum_corners(view, *rng) if rng else box_corners(*bounds)
-    proj, near, far = fit_ortho(v, pts, bounds)
+    proj, near, far = fit_ortho(v, pts, bounds, snap_resolution=snap_resolution)
     return LightSpace("orthographic", v, proj, near, far, np.linalg.inv(v)[:3, 3], d)
 
 
@@ -330,7 +354,8 @@ def pssm_splits(near: float, far: float, count: int, split_lambda: float) -> np.
 
 
 def cascade_light_spaces(
-    light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray], count: int, split_lambda: float
+    light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray], count: int, split_lambda: float,
+    *, snap_resolution: int | None = None,
 ) -> tuple[list[LightSpace], np.ndarray]:
     """One orthographic map per PSSM split of the visible depth range. Returns the
     light spaces and the split distances (view-axis depths, (count + 1,))."""
@@ -343,7 +368,7 @@ def cascade_light_spaces(
     splits = pssm_splits(rng[0], rng[1], count, split_lambda)
     spaces = []
     for a, b in zip(splits[:-1], splits[1:]):
-        proj, near, far = fit_ortho(v, view_frustum_corners(view, a, b), bounds)
+        proj, near, far = fit_ortho(v, view_frustum_corners(view, a, b), bounds, snap_resolution=snap_resolution)
         spaces.append(LightSpace("orthographic", v, proj, near, far, np.linalg.inv(v)[:3, 3], d))
     return spaces, splits
 
@@ -416,18 +441,26 @@ def texel_world_size(t: np.ndarray, resolution: float, points: np.ndarray, light
         return 1.0 / np.sqrt(np.abs(det))
 
 
-def plane_depth_slope(t: np.ndarray, resolution: float, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
-    """max(|dz/dx|, |dz/dy|) of the window depth of the plane through `points` with
-    `normals`, per shadow-map pixel: the m of glPolygonOffset for that plane (a
-    planar polygon's window depth is linear in window x/y, so m is exact). inf where
-    the light sees the plane edge-on."""
+def plane_depth_gradient(t: np.ndarray, resolution: float, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """(dz/dx, dz/dy) of the window depth of the plane through `points` with `normals`,
+    per shadow-map texel, (..., 2); nan where the light sees the plane edge-on. A
+    planar polygon's window depth is linear in window x/y, so this is exact. Twin:
+    GLSL `plane_depth_gradient` (receiver-plane depth bias)."""
     e1, e2 = orthonormal_basis(normals)
     j = texel_jacobian(t, resolution, points, e1, e2)
-    dz = np.stack([depth_derivative(t, points, e1), depth_derivative(t, points, e2)], axis=-1)
+    dz0, dz1 = depth_derivative(t, points, e1), depth_derivative(t, points, e2)
     det = j[..., 0, 0] * j[..., 1, 1] - j[..., 0, 1] * j[..., 1, 0]
     with np.errstate(divide="ignore", invalid="ignore"):
         # dz/d(texel) = dz/de @ inv(J)
-        gx = (dz[..., 0] * j[..., 1, 1] - dz[..., 1] * j[..., 1, 0]) / det
-        gy = (-dz[..., 0] * j[..., 0, 1] + dz[..., 1] * j[..., 0, 0]) / det
-        m = np.maximum(np.abs(gx), np.abs(gy))
-    return np.where(np.abs(det) > 0, m, np.inf)
+        gx = (dz0 * j[..., 1, 1] - dz1 * j[..., 1, 0]) / det
+        gy = (-dz0 * j[..., 0, 1] + dz1 * j[..., 0, 0]) / det
+    g = np.stack([gx, gy], axis=-1)
+    return np.where((np.abs(det) > 0)[..., None], g, np.nan)
+
+
+def plane_depth_slope(t: np.ndarray, resolution: float, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """max(|dz/dx|, |dz/dy|) of the plane's window depth per shadow-map texel: the m of
+    glPolygonOffset for that plane. inf where the light sees the plane edge-on."""
+    g = plane_depth_gradient(t, resolution, points, normals)
+    m = np.max(np.abs(g), axis=-1)
+    return np.where(np.isnan(m), np.inf, m)

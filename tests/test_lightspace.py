@@ -237,3 +237,15 @@ def test_cube_faces_cover_their_major_axis():
         assert np.all(np.abs(ndc[:, :2]) <= 1.0 + MATRIX)
     np.testing.assert_array_equal(ls.cube_face_of(np.eye(3)), [0, 2, 4])
     np.testing.assert_array_equal(ls.cube_face_of(-np.eye(3)), [1, 3, 5])
+
+
+def test_snap_to_texels_hand_computed():
+    # raw texel 0.3 / 3 = 0.1 -> next power of 2^(1/8) above it: 2^(-26/8) = 0.10511205
+    lo, hi = ls.snap_to_texels(0.25, 0.55, 4)
+    texel = 2.0 ** (-26 / 8)
+    assert lo == pytest.approx(2 * texel, rel=EXACT)  # floor(0.25 / 0.1051) = 2 texels
+    assert hi == pytest.approx(6 * texel, rel=EXACT)
+    assert lo <= 0.25 and hi >= 0.55
+    # a sub-texel move or a small change of size keeps the grid where it was
+    assert ls.snap_to_texels(0.26, 0.56, 4) == pytest.approx((lo, hi), rel=EXACT)
+    assert ls.snap_to_texels(0.25, 0.551, 4) == pytest.approx((lo, hi), rel=EXACT)

@@ -1,0 +1,12 @@
+#version 450 core
+// Shadow pass: depth from the light (polygon offset applied by GL), shape id of the caster.
+uniform mat4 u_view_proj;  // light proj @ light view, composed in float64
+
+in vec3 in_position;
+in int in_shape;
+flat out int v_shape;
+
+void main() {
+    v_shape = in_shape;
+    gl_Position = u_view_proj * vec4(in_position, 1.0);
+}

@@ -1,0 +1,104 @@
+#version 450 core
+// Resolve pass in the camera's view: per pixel, light state and shadow-map visibility.
+// Variants (injected #defines): LIGHT_SPOT | LIGHT_DIRECTIONAL | LIGHT_POINT,
+// FILTER_PCF with PCF_SIZE, RECEIVER_PLANE (per-tap reference depth on the receiver's
+// plane), MAP_COUNT (1, or 6 cube faces in a 3 x 2 atlas).
+#pragma include "common.glsl"
+
+uniform sampler2D u_position;     // xyz scene frame, w = 1 where covered (row 0 = GL bottom)
+uniform sampler2D u_normal;       // unit normal turned towards the viewer
+uniform sampler2DShadow u_shadow; // depth atlas with compare (<=), NEAREST (hard) or LINEAR (pcf)
+uniform sampler2D u_depth;        // the same depth atlas without compare
+uniform isampler2D u_shape;       // caster shape id + 1 per texel
+
+uniform mat4 u_T[MAP_COUNT];      // texture matrices (BIAS @ P @ V)
+uniform vec2 u_tile[MAP_COUNT];   // texel offset of each map in the atlas
+uniform float u_res;              // texels per map side
+uniform vec2 u_atlas;             // atlas size in texels
+uniform vec3 u_light_pos;
+uniform vec3 u_light_dir;         // direction the light travels (spot axis, directional)
+uniform float u_cos_cutoff;
+uniform float u_bias_world;       // scene units along the light ray
+uniform float u_bias_normal;      // texels at the receiver, times sin(angle(n, l))
+
+layout(location = 0) out vec4 o_main;  // visibility, texel.x, texel.y, occluder depth
+layout(location = 1) out ivec4 o_ids;  // state, occluder shape + 1, map index + 1, 0
+
+int map_of(vec3 p) {
+#ifdef LIGHT_POINT
+    return cube_face(p - u_light_pos);
+#else
+    return 0;
+#endif
+}
+
+vec3 light_dir_at(vec3 p) {
+#ifdef LIGHT_DIRECTIONAL
+    return u_light_dir;
+#else
+    return normalize(p - u_light_pos);
+#endif
+}
+
+void main() {
+    ivec2 px = ivec2(gl_FragCoord.xy);
+    vec4 pos = texelFetch(u_position, px, 0);
+    o_main = vec4(0.0);
+    o_ids = ivec4(BACKGROUND, 0, 0, 0);
+    if (pos.w < 0.5) return;
+
+    vec3 p = pos.xyz;
+    vec3 n = texelFetch(u_normal, px, 0).xyz;
+    vec3 d = light_dir_at(p);
+    float cos_nl = dot(n, -d);
+    if (cos_nl <= 0.0) { o_ids.x = FACING_AWAY; return; }
+#ifdef LIGHT_SPOT
+    if (dot(d, u_light_dir) < u_cos_cutoff) { o_ids.x = OUTSIDE; return; }
+#endif
+    int k = map_of(p);
+#ifdef LIGHT_DIRECTIONAL
+    vec3 mp = map_coords(u_T[k], p);
+    if (any(lessThan(mp, vec3(0.0))) || any(greaterThan(mp, vec3(1.0)))) { o_ids.x = OUTSIDE; return; }
+#endif
+
+    // Normal offset: move the lookup along n by bias_normal texels (at p) * sin(angle(n, l)).
+    float sin_nl = sqrt(max(0.0, 1.0 - cos_nl * cos_nl));
+    vec3 q = p + n * (u_bias_normal * texel_world_size(u_T[k], u_res, p, d) * sin_nl);
+    int kq = map_of(q);
+    vec3 m = map_coords(u_T[kq], q);
+    // World bias: subtract bias_world scene units along the light ray, in depth units at q.
+    float ref = m.z - u_bias_world * depth_derivative(u_T[kq], q, light_dir_at(q));
+    vec2 texel = m.xy * u_res;
+
+    ivec2 ti = clamp(ivec2(floor(texel)), ivec2(0), ivec2(int(u_res) - 1));
+    ivec2 ta = ti + ivec2(u_tile[kq]);
+    float occluder = texelFetch(u_depth, ta, 0).r;
+    int shape = texelFetch(u_shape, ta, 0).r;
+
+    float vis;
+#ifdef FILTER_PCF
+    vis = 0.0;
+    const float h = 0.5 * float(PCF_SIZE - 1);
+#ifdef RECEIVER_PLANE
+    vec2 grad = plane_depth_gradient(u_T[kq], u_res, q, n);
+#endif
+    for (int j = 0; j < PCF_SIZE; ++j) {
+        for (int i = 0; i < PCF_SIZE; ++i) {
+            // Taps one texel apart, each a bilinear hardware compare, clamped into the map's tile.
+            vec2 t = clamp(texel + vec2(float(i) - h, float(j) - h), vec2(0.5), vec2(u_res - 0.5));
+#ifdef RECEIVER_PLANE
+            float tap_ref = ref + dot(grad, t - texel);
+#else
+            float tap_ref = ref;
+#endif
+            vis += texture(u_shadow, vec3((t + u_tile[kq]) / u_atlas, tap_ref));
+        }
+    }
+    vis /= float(PCF_SIZE * PCF_SIZE);
+#else
+    // One nearest compare, at the centre of the texel that was fetched above.
+    vis = texture(u_shadow, vec3((vec2(ta) + 0.5) / u_atlas, ref));
+#endif
+    o_main = vec4(vis, texel, occluder);
+    o_ids = ivec4(vis >= 0.5 ? LIT : SHADOWED, shape, kq + 1, 0);
+}

@@ -1,0 +1,314 @@
+"""Classic two-pass shadow mapping, and the per-pixel report of what it did.
+
+Pass 'shadow': the scene's depth from the light into a depth texture (moderngl's
+`depth_texture`: GL_DEPTH_COMPONENT24) with glPolygonOffset(factor=bias_slope,
+units=bias_constant), and the caster's shape id (+1) into an R32I attachment.
+Several maps (the six faces of a point light's cube) share one atlas texture,
+one tile per map, each drawn with its own viewport and scissor.
+
+Pass 'resolve': a full-screen pass in the camera's view that reads the G-buffer
+(position, normal), decides the light state, projects the (normal-offset)
+position with the map's texture matrix T = BIAS @ P @ V, and compares with a
+`sampler2DShadow` ('hard': one NEAREST compare; 'pcf': N x N bilinear hardware
+compares one texel apart, averaged).
+
+Bias semantics (all reported per pixel in `ShadowRaster.bias`, depth units =
+GL window depth of the map, in [0, 1]):
+
+- polygon offset (bias_slope = factor, bias_constant = units): GL adds
+  o = factor * m + units * r to every *stored* caster depth, with m =
+  max(|dz/dx|, |dz/dy|) of the caster polygon in window depth per map texel and r
+  the implementation's resolvable depth step. The report evaluates m on the
+  receiver's own plane (exact where a surface shadows itself, i.e. for acne) in
+  float64 (`lightspace.plane_depth_slope`), and r is *measured* once per context
+  (`polygon_offset_unit`; llvmpipe's Z24: 2^-23, most GPUs: 2^-24).
+- bias_normal: the lookup position is q = p + n * bias_normal * texel_world(p) *
+  sin(angle(n, l)); its depth part is depth(p) - depth(q).
+- bias_world: the compared depth is depth(q) - bias_world * depth_per_world(q).
+
+So the compare is  stored(texel(q)) >= depth(p) - bias, with
+bias = o + (depth(p) - depth(q)) + bias_world * depth_per_world(q); bias_world
+(the field) = bias / depth_per_world(p).
+
+receiver_plane (pcf only): each tap compares with the reference moved along the
+receiver's own plane, ref + dot(dz/dtexel, tap offset) (Isidoro 2006); that is
+not a bias and is not part of `bias`. snap_texels (directional only): the
+orthographic fit's texel grid is aligned to light-space multiples of a quantized
+texel size (`lightspace.snap_to_texels`).
+
+Maps: a spot light one perspective map, a directional light one orthographic fit,
+a point light six 90-degree cube faces (`lightspace.cube_light_spaces`) in a 3 x 2
+atlas, each face storing its own GL window depth (so polygon offset keeps its GL
+meaning), selected per pixel by the major axis of q - light (`map_index` = face,
+GL order +X, -X, +Y, -Y, +Z, -Z); PCF taps are clamped into the face's tile.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from shadowcheck import lightspace as ls
+from shadowcheck.buffers import LIT, SHADOWED, GBuffer, ShadowRaster
+from shadowcheck.config import ShadowConfig
+from shadowcheck.errors import InputError
+from shadowcheck.raster.gbuffer import gl_matrix, set_uniform
+from shadowcheck.raster.readback import read_texture, to_gl_rows
+from shadowcheck.scene import Light, View
+
+#: Polygon-offset units used to measure r (large, so the 24-bit quantisation of the
+#: readback is negligible).
+_CALIBRATION_UNITS = 1024.0
+
+
+def polygon_offset_unit(gl) -> float:
+    """r of glPolygonOffset for moderngl's depth textures on this context, measured:
+    the stored-depth change of a screen-parallel quad per offset unit, rounded to the
+    nearest power of two. Cached per context."""
+    if "polygon_offset_r" in gl._cache:
+        return gl._cache["polygon_offset_r"]
+    import moderngl
+
+    ctx = gl.ctx
+    size = 8
+    vs = "#version 450 core\nin vec2 in_xy; void main() { gl_Position = vec4(in_xy, 0.0, 1.0); }\n"
+    fs = "#version 450 core\nlayout(location = 0) out int o; void main() { o = 1; }\n"
+    depths = []
+    with gl.scope() as own:
+        prog = own(ctx.program(vertex_shader=vs, fragment_shader=fs))
+        vbo = own(ctx.buffer(np.array([-1, -1, 3, -1, -1, 3], np.float32).tobytes()))
+        vao = own(ctx.vertex_array(prog, [(vbo, "2f", "in_xy")]))
+        dep = own(ctx.depth_texture((size, size)))
+        ids = own(ctx.texture((size, size), 1, dtype="i4"))
+        fbo = own(ctx.framebuffer([ids], dep))
+        fbo.use()
+        ctx.viewport = (0, 0, size, size)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.depth_func = "<"
+        for units in (0.0, _CALIBRATION_UNITS):
+            fbo.clear(depth=1.0)
+            ctx.polygon_offset = (0.0, units)
+            vao.render(moderngl.TRIANGLES)
+            depths.append(float(np.median(read_texture(dep))))
+        ctx.polygon_offset = (0.0, 0.0)
+    r = (depths[1] - depths[0]) / _CALIBRATION_UNITS
+    r = 2.0 ** round(math.log2(r)) if r > 0 else 2.0**-24
+    gl._cache["polygon_offset_r"] = r
+    return r
+
+
+def atlas_layout(count: int, resolution: int) -> tuple[list[tuple[int, int]], tuple[int, int]]:
+    """Tile origins (texels) and atlas size for `count` square maps of `resolution`:
+    ceil(sqrt(count)) columns (a cube: 3 x 2)."""
+    cols = math.ceil(math.sqrt(count))
+    rows = math.ceil(count / cols)
+    tiles = [((k % cols) * resolution, (k // cols) * resolution) for k in range(count)]
+    return tiles, (cols * resolution, rows * resolution)
+
+
+class ShadowRenderer:
+    """Shadow passes for one `RasterScene` (owns nothing long-lived: every texture
+    of a call is released when the call returns)."""
+
+    def __init__(self, raster_scene):
+        self.rs = raster_scene
+        self.gl = raster_scene.gl
+
+    # --- which maps -------------------------------------------------------------------
+
+    def light_spaces(self, view: View, light: Light, config: ShadowConfig) -> list[ls.LightSpace]:
+        bounds = self.rs.scene.bounds()
+        if light.kind == "point":
+            return ls.cube_light_spaces(light, bounds)
+        if config.method != "uniform":
+            raise InputError(f"--method {config.method}: not implemented yet in the raster (use uniform)")
+        if light.kind == "spot":
+            return [ls.spot_light_space(light, bounds)]
+        if light.kind == "directional":
+            snap = config.resolution if config.snap_texels else None
+            return [ls.directional_light_space(light, view, bounds, snap_resolution=snap)]
+        raise InputError(f"light {light.index} ({light.name}): unsupported light kind {light.kind!r}")
+
+    # --- the two passes -----------------------------------------------------------------
+
+    def shadow(self, view: View, light: Light, config: ShadowConfig, gbuffer: GBuffer | None = None) -> ShadowRaster:
+        """Both passes for (view, light, config); every `ShadowRaster` field filled.
+
+        gbuffer: the receivers, (view.height, view.width); default: the scene's own
+        raster G-buffer (its pass time then appears as timings['gbuffer'])."""
+        import moderngl
+
+        gl, ctx = self.gl, self.gl.ctx
+        spaces = self.light_spaces(view, light, config)
+        timings: dict[str, float] = {}
+        if gbuffer is None:
+            gbuffer = self.rs.gbuffer(view)
+            timings["gbuffer"] = self.rs.timings["gbuffer"]
+        if gbuffer.shape != (view.height, view.width):
+            raise InputError(f"gbuffer is {gbuffer.shape}, view is {(view.height, view.width)}")
+        res = config.resolution
+        tiles, atlas = atlas_layout(len(spaces), res)
+        max_size = int(ctx.info.get("GL_MAX_TEXTURE_SIZE", 16384))
+        if max(atlas) > max_size:
+            raise InputError(f"--resolution {res}: a {len(spaces)}-map atlas of {atlas[0]}x{atlas[1]} exceeds GL_MAX_TEXTURE_SIZE {max_size}")
+        r_unit = polygon_offset_unit(gl)
+        w, h = view.width, view.height
+
+        with gl.scope() as own:
+            # ---- pass 'shadow' ----
+            depth_t = own(ctx.depth_texture(atlas))
+            shape_t = own(ctx.texture(atlas, 1, dtype="i4"))
+            shape_t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            fbo = own(ctx.framebuffer([shape_t], depth_t))
+            prog = self.rs.program("depth.vert", "depth.frag")
+            vao = self.rs.vertex_array(prog, "depth")
+            fbo.use()
+            ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
+            ctx.enable(moderngl.DEPTH_TEST)
+            ctx.depth_func = "<"
+            with gl.measure(timings, "shadow"):
+                fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+                ctx.polygon_offset = (config.bias_slope, config.bias_constant)
+                for space, (tx, ty) in zip(spaces, tiles):
+                    ctx.viewport = (tx, ty, res, res)
+                    ctx.scissor = (tx, ty, res, res)
+                    if vao is not None:
+                        prog["u_view_proj"].write(gl_matrix(space.view_proj))
+                        vao.render(moderngl.TRIANGLES)
+                ctx.polygon_offset = (0.0, 0.0)
+                ctx.scissor = None
+            gl.check_error("shadow pass")
+
+            # ---- pass 'resolve' ----
+            covered = gbuffer.shape_id >= 0
+            pos = np.zeros((h, w, 4), np.float32)
+            pos[..., :3] = np.where(covered[..., None], np.nan_to_num(gbuffer.position), 0.0)
+            pos[..., 3] = covered
+            nrm = np.zeros((h, w, 4), np.float32)
+            nrm[..., :3] = np.where(covered[..., None], gbuffer.normal, 0.0)
+            pos_t = own(ctx.texture((w, h), 4, data=to_gl_rows(pos), dtype="f4"))
+            nrm_t = own(ctx.texture((w, h), 4, data=to_gl_rows(nrm), dtype="f4"))
+            main_t = own(ctx.texture((w, h), 4, dtype="f4"))
+            ids_t = own(ctx.texture((w, h), 4, dtype="i4"))
+            for t in (pos_t, nrm_t, main_t, ids_t):
+                t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            filt = moderngl.LINEAR if config.filter == "pcf" else moderngl.NEAREST
+            cmp_s = own(ctx.sampler(repeat_x=False, repeat_y=False, filter=(filt, filt), compare_func="<=", texture=depth_t))
+            raw_s = own(
+                ctx.sampler(repeat_x=False, repeat_y=False, filter=(moderngl.NEAREST, moderngl.NEAREST), compare_func="", texture=depth_t)
+            )
+            out = own(ctx.framebuffer([main_t, ids_t]))
+            defines = {
+                {"spot": "LIGHT_SPOT", "directional": "LIGHT_DIRECTIONAL", "point": "LIGHT_POINT"}[light.kind]: None,
+                "MAP_COUNT": len(spaces),
+            }
+            if config.filter == "pcf":
+                defines.update(FILTER_PCF=None, PCF_SIZE=config.pcf_size)
+                if config.receiver_plane:
+                    defines["RECEIVER_PLANE"] = None
+            rprog = self.rs.program("fullscreen.vert", "resolve.frag", defines)
+            rvao = self.rs.vertex_array(rprog, "none")
+            for name, unit in (("u_position", 0), ("u_normal", 1), ("u_shadow", 2), ("u_depth", 3), ("u_shape", 4)):
+                set_uniform(rprog, name, unit)
+            set_uniform(rprog, "u_T", b"".join(gl_matrix(s.texture_matrix) for s in spaces))
+            set_uniform(rprog, "u_tile", np.asarray(tiles, np.float32).tobytes())
+            set_uniform(rprog, "u_res", float(res))
+            set_uniform(rprog, "u_atlas", (float(atlas[0]), float(atlas[1])))
+            lpos = np.zeros(3) if light.position is None else np.asarray(light.position, np.float64)
+            ldir = spaces[0].direction if light.kind != "point" else np.array([0.0, 0.0, 1.0])
+            set_uniform(rprog, "u_light_pos", tuple(float(x) for x in lpos))
+            set_uniform(rprog, "u_light_dir", tuple(float(x) for x in ldir))
+            set_uniform(rprog, "u_cos_cutoff", float(np.cos(np.radians(light.cutoff_deg))))
+            set_uniform(rprog, "u_bias_world", float(config.bias_world))
+            set_uniform(rprog, "u_bias_normal", float(config.bias_normal))
+            pos_t.use(0)
+            nrm_t.use(1)
+            cmp_s.use(2)
+            raw_s.use(3)
+            shape_t.use(4)
+            out.use()
+            ctx.viewport = (0, 0, w, h)
+            ctx.disable(moderngl.DEPTH_TEST)
+            with gl.measure(timings, "resolve"):
+                out.clear(0.0, 0.0, 0.0, 0.0)
+                rvao.render(moderngl.TRIANGLES, vertices=3)
+            ctx.clear_samplers(0, 5)
+            main = read_texture(main_t)
+            ids = read_texture(ids_t)
+            gl.check_error("resolve pass")
+
+        return self._report(view, light, config, spaces, gbuffer, main, ids, r_unit, timings)
+
+    # --- float64 report --------------------------------------------------------------------
+
+    def _report(self, view, light, config, spaces, gbuffer, main, ids, r_unit, timings) -> ShadowRaster:
+        h, w = gbuffer.shape
+        state = ids[..., 0].astype(np.uint8)
+        ev = (state == LIT) | (state == SHADOWED)
+
+        def img(values, fill=np.nan, dtype=np.float32):
+            out = np.full((h, w), fill, dtype)
+            out[ev] = values
+            return out
+
+        kq = ids[..., 2][ev].astype(np.int64) - 1
+        p = gbuffer.position[ev].astype(np.float64)
+        n = gbuffer.normal[ev].astype(np.float64)
+        res = float(config.resolution)
+        lpos = None if light.position is None else np.asarray(light.position, np.float64)
+
+        def dir_at(x):
+            if light.kind == "directional":
+                return np.broadcast_to(spaces[0].direction, x.shape)
+            v = x - lpos
+            return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+        def per_map(fn, idx, *arrays):
+            """fn(T, *arrays) evaluated with each pixel's own map."""
+            out = np.zeros(len(idx))
+            for k in np.unique(idx):
+                sel = idx == k
+                out[sel] = fn(spaces[k].texture_matrix, *(a[sel] for a in arrays))
+            return out
+
+        kp = ls.cube_face_of(p - lpos) if light.kind == "point" else np.zeros(len(p), np.int64)
+        dp = dir_at(p)
+        cos_nl = np.einsum("ij,ij->i", n, -dp)
+        sin_nl = np.sqrt(np.maximum(0.0, 1.0 - cos_nl**2))
+        tw = per_map(lambda t, a, b: ls.texel_world_size(t, res, a, b), kp, p, dp)
+        q = p + n * (config.bias_normal * tw * sin_nl)[:, None]
+        dq = dir_at(q)
+        depth_p = per_map(lambda t, a: ls.map_coords(t, a)[:, 2], kq, p)
+        depth_q = per_map(lambda t, a: ls.map_coords(t, a)[:, 2], kq, q)
+        dpw_p = per_map(ls.depth_derivative, kq, p, dp)
+        dpw_q = per_map(ls.depth_derivative, kq, q, dq)
+        slope = per_map(lambda t, a, b: ls.plane_depth_slope(t, res, a, b), kq, p, n)
+        offset = config.bias_slope * slope + config.bias_constant * r_unit
+        bias = offset + (depth_p - depth_q) + config.bias_world * dpw_q
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bias_world = bias / dpw_p
+
+        texel = np.full((h, w, 2), np.nan, np.float32)
+        texel[ev] = main[..., 1:3][ev]
+        map_index = np.full((h, w), -1, np.int16)
+        map_index[ev] = kq
+        occluder_shape = np.full((h, w), -1, np.int32)
+        occluder_shape[ev] = ids[..., 1][ev] - 1
+        return ShadowRaster(
+            gbuffer=gbuffer,
+            visibility=img(main[..., 0][ev]),
+            state=state,
+            receiver_depth=img(depth_p),
+            occluder_depth=img(main[..., 3][ev]),
+            occluder_shape=occluder_shape,
+            texel=texel,
+            map_index=map_index,
+            bias=img(bias),
+            depth_per_world=img(dpw_p),
+            bias_world=img(bias_world),
+            texel_world=img(tw),
+            timings=timings,
+            timer=self.gl.timer,
+            device=self.gl.device,
+        )

@@ -1,0 +1,29 @@
+"""Shared fixtures. This is the one place that creates GL contexts for the tests.
+
+`gl_session`: one headless context for the whole session (context creation and
+shader JIT are slow on llvmpipe). `gl`: the same context for one test, asserting
+that there is no GL error before and after the test and that the test released
+every GL object it created (through the raster package's owners).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def gl_session():
+    from shadowcheck.raster.context import gl_context
+
+    with gl_context() as gl:
+        yield gl
+
+
+@pytest.fixture
+def gl(gl_session):
+    assert gl_session.ctx.error == "GL_NO_ERROR", "GL error left over before the test"
+    before = len(gl_session.live())
+    yield gl_session
+    assert gl_session.ctx.error == "GL_NO_ERROR", "the test left a GL error"
+    leaked = gl_session.live()[before:]
+    assert not leaked, f"GL objects not released: {leaked}"
