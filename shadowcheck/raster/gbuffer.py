@@ -129,7 +129,7 @@ class RasterScene:
         gl, ctx = self.gl, self.gl.ctx
         w, h = view.width, view.height
         view_proj = gl_projection_matrix(view) @ gl_view_matrix(view)  # float64, rounded once below
-        prog = self.program("gbuffer.vert", "gbuffer.frag")
+        prog = self.program("gbuffer_vs.glsl", "gbuffer_fs.glsl")
         vao = self.vertex_array(prog, "gbuffer")
         with gl.scope() as own:
             pos_t = own(ctx.texture((w, h), 4, dtype="f4"))

@@ -161,7 +161,7 @@ class ShadowRenderer:
             shape_t = own(ctx.texture(atlas, 1, dtype="i4"))
             shape_t.filter = (moderngl.NEAREST, moderngl.NEAREST)
             fbo = own(ctx.framebuffer([shape_t], depth_t))
-            prog = self.rs.program("depth.vert", "depth.frag")
+            prog = self.rs.program("depth_vs.glsl", "depth_fs.glsl")
             vao = self.rs.vertex_array(prog, "depth")
             fbo.use()
             ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
@@ -207,7 +207,7 @@ class ShadowRenderer:
                 defines.update(FILTER_PCF=None, PCF_SIZE=config.pcf_size)
                 if config.receiver_plane:
                     defines["RECEIVER_PLANE"] = None
-            rprog = self.rs.program("fullscreen.vert", "resolve.frag", defines)
+            rprog = self.rs.program("fullscreen_vs.glsl", "resolve_fs.glsl", defines)
             rvao = self.rs.vertex_array(rprog, "none")
             for name, unit in (("u_position", 0), ("u_normal", 1), ("u_shadow", 2), ("u_depth", 3), ("u_shape", 4)):
                 set_uniform(rprog, name, unit)
