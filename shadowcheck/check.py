@@ -1,0 +1,673 @@
+"""`shadowcheck check`: regression thresholds on compare results, for CI.
+
+Thresholds live in shadowcheck.toml (or [tool.shadowcheck] of pyproject.toml);
+docs/ci.md is the reference of the schema. In short::
+
+    reference = "reference"            # reference store, relative to this file
+
+    [defaults]                         # merged into every [[check]] (optional)
+    width = 256
+    height = 192
+    thresholds = ["alignment.mismatch_fraction <= 0.001"]
+
+    [[check]]
+    name = "spot-uniform-1024"         # optional; unique; default from scene/light/method
+    scene = "scenes/spot_box_sphere.xml"
+    sensor = 0                         # default 0
+    light = 0                          # default 0
+    config = { method = "uniform", resolution = 1024 }   # ShadowConfig fields
+    thresholds = ["misclassified_fraction <= 0.01", "ssim >= 0.97", "acne == 0"]
+
+Each threshold is `METRIC OP NUMBER` with OP one of <= < >= > ==; METRIC is a
+key of the compare record's "metrics" or a dotted path (alignment.*, timing.*).
+Everything is validated before anything is rendered: a bad file is an
+InputError naming the file and field (exit 2). Comparisons go through
+compare.py with the reference store, so the truth is read from the store when
+nothing changed and traced (and stored) on a miss.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+import os
+import re
+import time
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+from shadowcheck.errors import InputError
+
+OPERATORS = {"<=": operator.le, "<": operator.lt, ">=": operator.ge, ">": operator.gt, "==": operator.eq}
+
+# Metric names a shadow check may bound: the keys of metrics.shadow.shadow_metrics
+# (tests pin this list to a real record) and a few dotted paths into the record.
+SHADOW_METRICS = (
+    "evaluated_pixels", "misclassified_fraction", "false_lit", "false_shadow", "acne", "peter_panning",
+    "aliasing", "ssim", "visibility_mae", "aliasing_factor_max", "aliasing_factor_mean", "aliasing_factor_p95",
+    "truth_lit_pixels", "truth_shadowed_pixels", "excluded_shape_mismatch",
+)
+RECORD_PATHS = ("alignment.mismatched_pixels", "alignment.mismatch_fraction", "timing.raster_s", "timing.truth_s")
+KNOWN_METRICS = SHADOW_METRICS + RECORD_PATHS
+
+CHECK_KEYS = ("name", "kind", "scene", "sensor", "light", "width", "height", "config", "thresholds")
+DEFAULT_KEYS = ("kind", "scene", "sensor", "light", "width", "height", "config", "thresholds")
+TOP_KEYS = ("reference", "defaults", "check")
+
+_THRESHOLD = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_.]*)\s*(<=|>=|==|<|>)\s*(\S+)\s*$")
+_NAME = re.compile(r"[^A-Za-z0-9._-]+")
+
+
+@dataclass(frozen=True)
+class Threshold:
+    metric: str
+    op: str
+    bound: float
+    text: str
+
+    def evaluate(self, value) -> tuple[bool, float]:
+        """(passed, margin): margin > 0 is headroom, < 0 is by how much it failed (nan: no value)."""
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            return False, math.nan
+        if math.isnan(v):
+            return False, math.nan
+        passed = bool(OPERATORS[self.op](v, self.bound))
+        if self.op in ("<=", "<"):
+            margin = self.bound - v
+        elif self.op in (">=", ">"):
+            margin = v - self.bound
+        else:
+            margin = -abs(v - self.bound)
+        return passed, margin
+
+
+@dataclass
+class CheckSpec:
+    index: int
+    name: str
+    kind: str
+    scene: Path
+    scene_text: str
+    sensor: int
+    light: int
+    width: int | None
+    height: int | None
+    config: dict
+    thresholds: list[Threshold]
+
+    @property
+    def where(self) -> str:
+        return f"check[{self.index}] ({self.name})"
+
+
+@dataclass
+class CheckConfig:
+    path: Path
+    checks: list[CheckSpec]
+    reference: Path | None = None
+
+
+@dataclass
+class Outcome:
+    threshold: Threshold
+    value: float | None
+    passed: bool
+    margin: float
+    note: str = ""
+
+
+@dataclass
+class CheckResult:
+    spec: CheckSpec
+    record: dict | None
+    outcomes: list[Outcome] = field(default_factory=list)
+    error: str | None = None
+    seconds: float = 0.0
+    command: str = ""
+
+    @property
+    def passed(self) -> bool:
+        return self.error is None and all(o.passed for o in self.outcomes)
+
+
+# ---------------------------------------------------------------- configuration
+
+
+def find_config(path=None, cwd=None) -> tuple[Path, dict]:
+    """The thresholds file and its shadowcheck table.
+
+    path None: ./shadowcheck.toml, else [tool.shadowcheck] of ./pyproject.toml.
+    A file named pyproject.toml is always read through [tool.shadowcheck]."""
+    cwd = Path(cwd or os.getcwd())
+    if path is None:
+        candidates = [cwd / "shadowcheck.toml"]
+        if candidates[0].exists():
+            path = candidates[0]
+        elif (cwd / "pyproject.toml").exists() and "shadowcheck" in _read_toml(cwd / "pyproject.toml").get("tool", {}):
+            path = cwd / "pyproject.toml"
+        else:
+            raise InputError(f"{cwd}: no shadowcheck.toml and no [tool.shadowcheck] in pyproject.toml (use --config FILE)")
+    path = Path(path)
+    if not path.is_absolute():
+        path = cwd / path
+    if not path.is_file():
+        raise InputError(f"--config {path}: no such file")
+    data = _read_toml(path)
+    if path.name == "pyproject.toml":
+        table = data.get("tool", {}).get("shadowcheck")
+        if table is None:
+            raise InputError(f"{path}: no [tool.shadowcheck] table")
+        prefix = "tool.shadowcheck."
+    else:
+        table, prefix = data, ""
+    if not isinstance(table, dict):
+        raise InputError(f"{path}: {prefix or 'the file'} is not a table")
+    table["__prefix__"] = prefix
+    return path, table
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: malformed TOML ({exc})") from None
+    except OSError as exc:
+        raise InputError(f"{path}: unreadable ({exc.strerror or exc})") from None
+
+
+def parse_threshold(text, where: str) -> Threshold:
+    if not isinstance(text, str):
+        raise InputError(f"{where}: {text!r} is not a string like \"ssim >= 0.97\"")
+    m = _THRESHOLD.match(text)
+    if not m:
+        bad_op = re.match(r"^\s*[A-Za-z_][A-Za-z0-9_.]*\s*([^\sA-Za-z0-9_.]+)", text)
+        if bad_op and bad_op.group(1) not in OPERATORS:
+            raise InputError(f"{where}: {text!r}: unknown operator {bad_op.group(1)!r} (use one of {' '.join(OPERATORS)})")
+        raise InputError(f"{where}: {text!r} is not 'METRIC OP NUMBER' (OP one of {' '.join(OPERATORS)})")
+    metric, op, number = m.groups()
+    if metric not in KNOWN_METRICS:
+        raise InputError(f"{where}: unknown metric {metric!r} (known: {', '.join(KNOWN_METRICS)})")
+    try:
+        bound = float(number)
+    except ValueError:
+        raise InputError(f"{where}: {text!r}: {number!r} is not a number") from None
+    if math.isnan(bound):
+        raise InputError(f"{where}: {text!r}: the bound must not be nan")
+    return Threshold(metric, op, bound, f"{metric} {op} {number}")
+
+
+def _int(value, where: str, *, minimum: int = 0, optional: bool = False):
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise InputError(f"{where}: {value!r} is not an integer >= {minimum}")
+    return value
+
+
+def _shadow_config(values, where: str) -> dict:
+    from shadowcheck.config import ShadowConfig
+
+    if not isinstance(values, dict):
+        raise InputError(f"{where}: must be a table of shadow-map options, e.g. {{ method = \"uniform\", resolution = 1024 }}")
+    types = {f.name: str(f.type) for f in fields(ShadowConfig)}
+    values = dict(values)
+    for key, value in values.items():  # TOML `2` for a float option means 2.0
+        if key in types and types[key].startswith("float") and isinstance(value, int) and not isinstance(value, bool):
+            values[key] = float(value)
+    try:
+        return ShadowConfig.from_dict(values).as_dict()
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    except TypeError as exc:
+        raise InputError(f"{where}: {exc}") from None
+
+
+def load_config(path=None, cwd=None) -> CheckConfig:
+    """Parse and validate the whole thresholds file (no rendering)."""
+    path, table = find_config(path, cwd)
+    prefix = table.pop("__prefix__")
+    file = str(path)
+    unknown = sorted(set(table) - set(TOP_KEYS))
+    if unknown:
+        raise InputError(f"{file}: {prefix}{unknown[0]}: unknown key (known: {', '.join(TOP_KEYS)})")
+    base = path.parent
+    reference = table.get("reference")
+    if reference is not None and not isinstance(reference, str):
+        raise InputError(f"{file}: {prefix}reference: must be a folder path string")
+    defaults = table.get("defaults", {})
+    if not isinstance(defaults, dict):
+        raise InputError(f"{file}: {prefix}defaults: must be a table")
+    bad = sorted(set(defaults) - set(DEFAULT_KEYS))
+    if bad:
+        raise InputError(f"{file}: {prefix}defaults.{bad[0]}: unknown key (known: {', '.join(DEFAULT_KEYS)})")
+    entries = table.get("check")
+    if entries is None:
+        raise InputError(f"{file}: no [[{prefix}check]] entries")
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise InputError(f"{file}: {prefix}check: must be an array of tables ([[{prefix}check]])")
+    checks, names = [], set()
+    for i, entry in enumerate(entries):
+        where = f"{file}: {prefix}check[{i}]"
+        bad = sorted(set(entry) - set(CHECK_KEYS))
+        if bad:
+            raise InputError(f"{where}.{bad[0]}: unknown key (known: {', '.join(CHECK_KEYS)})")
+        merged = {**{k: v for k, v in defaults.items() if k not in ("config", "thresholds")}, **entry}
+        dcfg, ecfg = defaults.get("config", {}), entry.get("config", {})
+        if not isinstance(dcfg, dict):
+            raise InputError(f"{file}: {prefix}defaults.config: must be a table of shadow-map options")
+        if not isinstance(ecfg, dict):
+            raise InputError(f"{where}.config: must be a table of shadow-map options, e.g. {{ method = \"uniform\" }}")
+        merged_cfg = {**dcfg, **ecfg}
+        kind = merged.get("kind", "shadow")
+        if kind != "shadow":
+            raise InputError(f"{where}.kind: {kind!r}: only 'shadow' checks are supported")
+        scene_text = merged.get("scene")
+        if not isinstance(scene_text, str) or not scene_text:
+            raise InputError(f"{where}.scene: missing (a scene file path, relative to {path.name})")
+        scene = Path(scene_text)
+        if not scene.is_absolute():
+            scene = base / scene
+        if not scene.is_file():
+            raise InputError(f"{where}.scene: {scene_text}: no such file")
+        sensor = _int(merged.get("sensor", 0), f"{where}.sensor")
+        light = _int(merged.get("light", 0), f"{where}.light")
+        width = _int(merged.get("width"), f"{where}.width", minimum=1, optional=True)
+        height = _int(merged.get("height"), f"{where}.height", minimum=1, optional=True)
+        config = _shadow_config(merged_cfg, f"{where}.config")
+        raw = list(defaults.get("thresholds", [])) if isinstance(defaults.get("thresholds", []), list) else None
+        if raw is None:
+            raise InputError(f"{file}: {prefix}defaults.thresholds: must be a list of strings")
+        own = entry.get("thresholds", [])
+        if not isinstance(own, list):
+            raise InputError(f"{where}.thresholds: must be a list of strings like [\"ssim >= 0.97\"]")
+        thresholds = [parse_threshold(t, f"{file}: {prefix}defaults.thresholds[{k}]") for k, t in enumerate(raw)]
+        thresholds += [parse_threshold(t, f"{where}.thresholds[{k}]") for k, t in enumerate(own)]
+        if not thresholds:
+            raise InputError(f"{where}.thresholds: no thresholds")
+        name = entry.get("name")
+        if name is None:
+            name = f"{scene.stem}-s{sensor}-l{light}-{config['method']}-{config['resolution']}"
+            n, k = name, 2
+            while n in names:
+                n, k = f"{name}-{k}", k + 1
+            name = n
+        if not isinstance(name, str) or not name or _NAME.search(name):
+            raise InputError(f"{where}.name: {name!r}: use letters, digits, '.', '_' and '-' only")
+        if name in names:
+            raise InputError(f"{where}.name: {name!r} is used by another check")
+        names.add(name)
+        checks.append(CheckSpec(i, name, kind, scene, scene_text, sensor, light, width, height, config, thresholds))
+    if not checks:
+        raise InputError(f"{file}: no [[{prefix}check]] entries")
+    ref_path = None
+    if reference is not None:
+        ref_path = Path(reference) if Path(reference).is_absolute() else base / reference
+    return CheckConfig(path=path, checks=checks, reference=ref_path)
+
+
+# ---------------------------------------------------------------- running
+
+
+def metric_value(record: dict, metric: str):
+    if "." in metric:
+        value = record
+        for part in metric.split("."):
+            if not isinstance(value, dict) or part not in value:
+                return None
+            value = value[part]
+        return value
+    return (record.get("metrics") or {}).get(metric)
+
+
+def evaluate(spec: CheckSpec, record: dict) -> list[Outcome]:
+    out = []
+    for t in spec.thresholds:
+        value = metric_value(record, t.metric)
+        if value is None:
+            out.append(Outcome(t, None, False, math.nan, "not in the result"))
+            continue
+        passed, margin = t.evaluate(value)
+        out.append(Outcome(t, float(value) if not isinstance(value, bool) else float(value), passed, margin,
+                           "" if passed else ("nan" if math.isnan(margin) else "")))
+    return out
+
+
+class ShadowRunner:
+    """Runs one check through compare.py: store-cached truth, one shared GL context.
+
+    Use as a context manager; call it with a CheckSpec to get (record, outputs)
+    where outputs is a callable writing the PNGs of compare.write_outputs."""
+
+    def __init__(self, store):
+        self.store = store
+        self._scenes = {}
+        self._gl_cm = None
+        self.gl = None
+        self.truth_computed = 0
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self._gl_cm is not None:
+            self._gl_cm.__exit__(*exc)
+            self._gl_cm = self.gl = None
+
+    def _scene(self, spec: CheckSpec):
+        key = str(spec.scene)
+        if key not in self._scenes:
+            from shadowcheck.truth.loader import load_scene
+
+            self._scenes[key] = load_scene(_display_path(spec.scene))
+        return self._scenes[key]
+
+    def __call__(self, spec: CheckSpec):
+        from shadowcheck import compare as cmp
+        from shadowcheck.config import ShadowConfig
+
+        sc = self._scene(spec)
+        view, light = cmp.select(sc, spec.sensor, spec.light, spec.width, spec.height)
+        config = ShadowConfig.from_dict(spec.config)
+        gb, lt, info = cmp.shadow_truth(sc, view, light, store=self.store)
+        if not info.cached:
+            self.truth_computed += 1
+        if self.gl is None:
+            from shadowcheck.raster.context import gl_context
+
+            self._gl_cm = gl_context()
+            self.gl = self._gl_cm.__enter__()
+        raster = cmp.shadow_raster(sc, view, light, config, self.gl)
+        record, pixel_images = cmp.result_record(sc, spec.sensor, view, light, config, gb, lt, raster, info)
+        if info.warning:
+            record["warning"] = info.warning
+
+        def outputs(out_dir):
+            return cmp.write_outputs(out_dir, light, gb, lt, raster, pixel_images, record)
+
+        return record, outputs
+
+
+def _display_path(path: Path) -> str:
+    """The path relative to the working directory when it is below it (shorter commands)."""
+    try:
+        return os.path.relpath(path) if not os.path.relpath(path).startswith("..") else str(path)
+    except ValueError:
+        return str(path)
+
+
+def command_for(spec: CheckSpec, record: dict | None, reference: Path | None) -> str:
+    import shlex
+
+    from shadowcheck.report.viewmodel import command_for as cmd
+
+    base = {"scene": _display_path(spec.scene), "sensor": spec.sensor, "light": spec.light, "kind": "shadow",
+            "config": spec.config}
+    if record:
+        base.update({"width": record.get("width"), "height": record.get("height")})
+    else:
+        base.update({"width": spec.width, "height": spec.height})
+    text = cmd(base)
+    if reference is not None:
+        text += " --reference " + shlex.quote(_display_path(reference))
+    return text
+
+
+def run_checks(cfg: CheckConfig, *, runner, out_dir: Path | None = None, reference: Path | None = None,
+               progress=None) -> list[CheckResult]:
+    """Run every check with `runner(spec) -> (record, outputs)`; InputErrors propagate (exit 2),
+    any other failure of one check is recorded as that check's error (exit 1)."""
+    results = []
+    for spec in cfg.checks:
+        start = time.perf_counter()
+        if progress:
+            progress(spec)
+        try:
+            record, outputs = runner(spec)
+        except InputError as exc:
+            raise InputError(f"{cfg.path}: {spec.where}: {exc}") from None
+        except Exception as exc:  # a crash in one check fails that check, the others still run
+            results.append(CheckResult(spec, None, error=f"{type(exc).__name__}: {exc}",
+                                       seconds=time.perf_counter() - start,
+                                       command=command_for(spec, None, reference)))
+            continue
+        result = CheckResult(spec, record, evaluate(spec, record), seconds=time.perf_counter() - start,
+                             command=command_for(spec, record, reference))
+        record["command"] = result.command
+        if out_dir is not None and outputs is not None:
+            _write_run(out_dir, spec, record, outputs)
+        results.append(result)
+    if out_dir is not None:
+        _write_results_index(out_dir, results)
+    return results
+
+
+def _write_run(out_dir: Path, spec: CheckSpec, record: dict, outputs) -> None:
+    run_dir = Path(out_dir) / "runs" / spec.name
+    outputs(run_dir)
+    try:
+        from shadowcheck.report.render import render_run_page
+
+        render_run_page(run_dir, {**record, "run_id": spec.name, "kind": "shadow"})
+    except Exception:  # the page is a convenience; the PNGs and result.json are what counts
+        pass
+
+
+def _write_results_index(out_dir: Path, results: list[CheckResult]) -> None:
+    """out_dir as a results folder (format.json, results.jsonl, results.csv) for `shadowcheck report`."""
+    import json
+
+    from shadowcheck.compare import dumps
+    from shadowcheck.report.viewmodel import FORMAT_NAME, FORMAT_VERSION
+    from shadowcheck.truth_file import write_atomic
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for r in results:
+        if r.record is None:
+            continue
+        row = dict(r.record)
+        row.update({"run_id": r.spec.name, "kind": "shadow", "command": r.command,
+                    "check": {"passed": r.passed, "thresholds": [
+                        {"threshold": o.threshold.text, "value": o.value, "passed": o.passed, "margin": o.margin}
+                        for o in r.outcomes]}})
+        rows.append(row)
+    fmt = json.dumps({"format": FORMAT_NAME, "version": FORMAT_VERSION}).encode() + b"\n"
+    write_atomic(out_dir / "format.json", lambda f: f.write(fmt))
+    lines = "".join(json.dumps(json.loads(dumps(row)), separators=(",", ":")) + "\n" for row in rows).encode()
+    write_atomic(out_dir / "results.jsonl", lambda f: f.write(lines))
+    try:
+        from shadowcheck.results import csv_text  # the sweep's flattening, when it exists
+    except ImportError:
+        csv_text = None
+    if csv_text is not None:
+        text = csv_text([json.loads(dumps(row)) for row in rows]).encode()
+        write_atomic(out_dir / "results.csv", lambda f: f.write(text))
+
+
+# ---------------------------------------------------------------- outputs
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        return f"{value:.6g}"
+    return str(value)
+
+
+def _margin(o: Outcome) -> str:
+    if math.isnan(o.margin):
+        return "n/a"
+    text = f"{o.margin:+.4g}"
+    if o.threshold.bound != 0 and o.threshold.op != "==":
+        text += f" ({100.0 * o.margin / abs(o.threshold.bound):+.1f}%)"
+    return text
+
+
+def summary(results: list[CheckResult]) -> tuple[int, int, int]:
+    """(thresholds passed, thresholds total, checks with an error)."""
+    n = sum(len(r.outcomes) for r in results)
+    ok = sum(o.passed for r in results for o in r.outcomes)
+    errors = sum(r.error is not None for r in results)
+    return ok, n, errors
+
+
+def print_table(results: list[CheckResult], console=None, *, config_path: Path | None = None) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    if console is None:
+        console = Console()
+        if not console.is_terminal:  # CI logs: wide enough that names and thresholds are not cut
+            console = Console(width=140)
+    table = Table(title=f"shadowcheck check{f' ({config_path})' if config_path else ''}", header_style="bold")
+    for col, justify in (("check", "left"), ("threshold", "left"), ("measured", "right"), ("margin", "right"),
+                         ("result", "center"), ("truth", "left")):
+        table.add_column(col, justify=justify, overflow="fold")
+    for r in results:
+        truth = ""
+        if r.record:
+            t = r.record.get("timing", {})
+            truth = "stored" if t.get("truth_cached") else f"traced {t.get('truth_s', 0):.1f} s"
+        if r.error:
+            table.add_row(r.spec.name, "—", "—", "—", "[bold red]ERROR[/]", r.error)
+            continue
+        for k, o in enumerate(r.outcomes):
+            res = "[green]pass[/]" if o.passed else "[bold red]FAIL[/]"
+            table.add_row(r.spec.name if k == 0 else "", o.threshold.text, _fmt(o.value) + (f" ({o.note})" if o.note else ""),
+                          _margin(o), res, truth if k == 0 else "")
+    console.print(table)
+    ok, n, errors = summary(results)
+    failed = [r.spec.name for r in results if not r.passed]
+    line = f"{ok}/{n} thresholds passed in {len(results)} checks"
+    if errors:
+        line += f", {errors} check(s) errored"
+    console.print(("[green]" if not failed else "[bold red]") + line + "[/]")
+    for r in results:
+        if not r.passed:
+            console.print(f"  failed: {r.spec.name}  reproduce: {r.command}", markup=False, highlight=False)
+
+
+def junit_xml(results: list[CheckResult], *, config_path: Path | None = None) -> bytes:
+    """JUnit XML: one <testcase> per threshold (classname = the check), an <error> for a crashed check."""
+    import xml.etree.ElementTree as ET
+
+    ok, n, errors = summary(results)
+    total_time = sum(r.seconds for r in results)
+    suites = ET.Element("testsuites", name="shadowcheck", tests=str(n + errors), failures=str(n - ok),
+                        errors=str(errors), time=f"{total_time:.3f}")
+    suite = ET.SubElement(suites, "testsuite", name="shadowcheck check", tests=str(n + errors), failures=str(n - ok),
+                          errors=str(errors), skipped="0", time=f"{total_time:.3f}",
+                          timestamp=time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime()))
+    if config_path:
+        props = ET.SubElement(suite, "properties")
+        ET.SubElement(props, "property", name="config", value=str(config_path))
+    for r in results:
+        classname = f"shadowcheck.{r.spec.name}"
+        if r.error:
+            case = ET.SubElement(suite, "testcase", classname=classname, name="run", time=f"{r.seconds:.3f}")
+            ET.SubElement(case, "error", message=r.error, type="error").text = f"{r.error}\nreproduce: {r.command}"
+            continue
+        per = r.seconds / max(len(r.outcomes), 1)
+        for o in r.outcomes:
+            case = ET.SubElement(suite, "testcase", classname=classname, name=o.threshold.text, time=f"{per:.3f}")
+            if not o.passed:
+                msg = f"{o.threshold.metric} = {_fmt(o.value)}, required {o.threshold.op} {o.threshold.bound:g}, margin {_margin(o)}"
+                ET.SubElement(case, "failure", message=msg, type="threshold").text = f"{msg}\nreproduce: {r.command}"
+            ET.SubElement(case, "system-out").text = f"measured {_fmt(o.value)}; reproduce: {r.command}"
+    ET.indent(suites)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(suites, encoding="utf-8")
+
+
+def markdown(results: list[CheckResult], *, config_path: Path | None = None) -> str:
+    ok, n, errors = summary(results)
+    all_ok = ok == n and not errors
+    lines = [f"## shadowcheck check: {'✅ passed' if all_ok else '❌ failed'} — {ok}/{n} thresholds"
+             + (f", {errors} check(s) errored" if errors else ""), ""]
+    if config_path:
+        lines += [f"Thresholds: `{_display_path(config_path)}`", ""]
+    lines += ["| | check | threshold | measured | margin | truth |", "|---|---|---|---:|---:|---|"]
+
+    def esc(s: str) -> str:
+        return s.replace("|", "\\|")
+
+    for r in results:
+        if r.error:
+            lines.append(f"| ❌ | `{r.spec.name}` | error | | | {esc(r.error)} |")
+            continue
+        t = r.record.get("timing", {}) if r.record else {}
+        truth = "stored" if t.get("truth_cached") else f"traced {t.get('truth_s', 0):.1f} s"
+        for o in r.outcomes:
+            lines.append(f"| {'✅' if o.passed else '❌'} | `{r.spec.name}` | `{esc(o.threshold.text)}` | {_fmt(o.value)} "
+                         f"| {_margin(o)} | {truth} |")
+    failed = [r for r in results if not r.passed]
+    if failed:
+        lines += ["", "Reproduce the failures:", ""]
+        lines += [f"- `{r.spec.name}`: `{r.command}`" for r in failed]
+    return "\n".join(lines) + "\n"
+
+
+def write_text(path, text) -> None:
+    from shadowcheck.truth_file import write_atomic
+
+    data = text if isinstance(text, bytes) else text.encode("utf-8")
+    write_atomic(Path(path), lambda f: f.write(data))
+
+
+def append_step_summary(text: str) -> None:
+    """Append to $GITHUB_STEP_SUMMARY when GitHub Actions sets it."""
+    target = os.environ.get("GITHUB_STEP_SUMMARY")
+    if target:
+        with open(target, "a", encoding="utf-8") as f:
+            f.write(text + "\n")
+
+
+def check_main(config=None, junit=None, markdown_path=None, reference=None, out_dir=None, report_dir=None,
+               runner=None, console=None) -> int:
+    """The `check` command: 0 all pass, 1 any fail; InputError (exit 2) for bad configuration."""
+    from shadowcheck.reference import ReferenceStore
+
+    cfg = load_config(config)
+    ref = Path(reference) if reference else cfg.reference
+    store = ReferenceStore(ref)
+    ref_for_commands = ref
+    if out_dir is None and report_dir is not None:
+        import tempfile
+
+        out_dir = Path(tempfile.mkdtemp(prefix="shadowcheck-check-"))
+    out_dir = Path(out_dir) if out_dir else None
+    if runner is None:
+        with ShadowRunner(store) as own:
+            results = run_checks(cfg, runner=own, out_dir=out_dir, reference=ref_for_commands)
+            computed = own.truth_computed
+    else:
+        results = run_checks(cfg, runner=runner, out_dir=out_dir, reference=ref_for_commands)
+        computed = 0
+    print_table(results, console, config_path=cfg.path)
+    if computed:
+        from rich.console import Console
+
+        (console or Console()).print(
+            f"note: {computed} truth entr{'y was' if computed == 1 else 'ies were'} traced and stored in "
+            f"{store.root}; commit them so the next run reads them instead", markup=False, highlight=False)
+    if junit:
+        write_text(junit, junit_xml(results, config_path=cfg.path))
+    md = markdown(results, config_path=cfg.path)
+    if markdown_path:
+        write_text(markdown_path, md)
+    append_step_summary(md)
+    if report_dir is not None:
+        from shadowcheck.report import build_report
+
+        build_report(out_dir, report_dir)
+    return 0 if all(r.passed for r in results) else 1

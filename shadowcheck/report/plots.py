@@ -1,0 +1,191 @@
+"""Charts of the report (matplotlib, Agg): each a PNG (shown) and an SVG (linked).
+
+Every chart has axis labels with units and a legend. Colours that mean an error
+class are the ones of `shadowcheck.images` (acne magenta, peter-panning green,
+false light orange, false shadow blue), so charts and images read the same.
+Input is the chart specs of `viewmodel.build_view` (plain data).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from shadowcheck.config import AO_METHODS, SHADOW_METHODS
+from shadowcheck.truth_file import write_atomic
+
+DPI = 100
+FIGSIZE = (6.4, 4.0)  # inches: 640 x 400 px PNGs
+_METHOD_COLOURS = ("#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b3", "#937860", "#da8bc3", "#8c8c8c")
+_LINESTYLES = ("-", "--", ":", "-.")
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def method_colour(method: str) -> str:
+    order = list(SHADOW_METHODS) + list(AO_METHODS)
+    i = order.index(method) if method in order else (sum(map(ord, method)) % len(_METHOD_COLOURS))
+    return _METHOD_COLOURS[i % len(_METHOD_COLOURS)]
+
+
+def _rgb(rgb) -> tuple[float, float, float]:
+    return tuple(c / 255.0 for c in rgb)
+
+
+def _save(fig, out_dir: Path, stem: str) -> dict:
+    import io
+
+    out = {}
+    for ext in ("png", "svg"):
+        buf = io.BytesIO()
+        fig.savefig(buf, format=ext, dpi=DPI, bbox_inches="tight", metadata={"Date": None} if ext == "svg" else None)
+        path = out_dir / f"{stem}.{ext}"
+        data = buf.getvalue()
+        write_atomic(path, lambda f, data=data: f.write(data))
+        out[ext] = path
+    _plt().close(fig)
+    return out
+
+
+def _finite(*values) -> bool:
+    return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
+
+
+def pareto_chart(spec: dict, out_dir: Path) -> dict:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    pts = [p for p in spec["points"] if _finite(p["time_ms"], p["misclassified_pct"])]
+    for method in sorted({p["method"] for p in pts}):
+        mine = [p for p in pts if p["method"] == method]
+        ax.scatter([p["time_ms"] for p in mine], [p["misclassified_pct"] for p in mine], s=28, alpha=0.8,
+                   color=method_colour(method), label=f"{method} ({len(mine)} runs)", zorder=3)
+    by_id = {p["id"]: p for p in pts}
+    front = [by_id[i] for i in spec["front"] if i in by_id]
+    if front:
+        xs, ys = [front[0]["time_ms"]], [front[0]["misclassified_pct"]]
+        for p in front[1:]:
+            xs += [p["time_ms"], p["time_ms"]]
+            ys += [ys[-1], p["misclassified_pct"]]
+        ax.plot(xs, ys, color="black", lw=1.2, zorder=2, label="Pareto front (no run is faster and better)")
+        ax.scatter([p["time_ms"] for p in front], [p["misclassified_pct"] for p in front], s=70,
+                   facecolors="none", edgecolors="black", zorder=4)
+    times = [p["time_ms"] for p in pts if p["time_ms"] > 0]
+    if times and max(times) / min(times) > 10:
+        ax.set_xscale("log")
+    ax.set_xlabel("raster time per frame [ms]")
+    ax.set_ylabel("misclassified pixels [% of evaluated]")
+    ax.set_title(_wrap(spec["title"]), fontsize=9)
+    ax.grid(True, alpha=0.3)
+    if not pts:
+        ax.text(0.5, 0.5, "no run with a finite time and error", ha="center", va="center", transform=ax.transAxes)
+    ax.legend(fontsize=8, loc="best")
+    return _save(fig, out_dir, spec["stem"])
+
+
+def resolution_chart(spec: dict, out_dir: Path) -> dict:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    all_x = set()
+    for i, (method, pts) in enumerate(spec["series"].items()):
+        xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+        all_x.update(xs)
+        ax.plot(xs, ys, marker=_MARKERS[i % len(_MARKERS)], color=method_colour(method), label=method)
+    ax.set_xscale("log", base=2)
+    ticks = sorted(all_x)
+    ax.set_xticks(ticks)
+    ax.set_xticklabels([str(t) for t in ticks])
+    ax.minorticks_off()
+    ax.set_xlabel("shadow-map resolution [texels per side]")
+    ax.set_ylabel("misclassified pixels [% of evaluated]")
+    ax.set_title(_wrap(spec["title"] + " (best run over the other options)"), fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(title="method", fontsize=8, title_fontsize=8)
+    return _save(fig, out_dir, spec["stem"])
+
+
+def bias_chart(spec: dict, out_dir: Path) -> dict:
+    from shadowcheck import images
+    from shadowcheck.metrics import shadow as sm
+
+    plt = _plt()
+    acne_c = _rgb(images.CLASS_RGB[sm.CLASS_ACNE])
+    peter_c = _rgb(images.CLASS_RGB[sm.CLASS_PETER_PAN])
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    xs_all = []
+    for i, s in enumerate(spec["series"]):
+        ls = _LINESTYLES[i % len(_LINESTYLES)]
+        mk = _MARKERS[i % len(_MARKERS)]
+        xs_all += s["x"]
+        ax.plot(s["x"], s["acne_pct"], ls=ls, marker=mk, color=acne_c, label=f"acne (false shadow) — {s['method']}")
+        ax.plot(s["x"], s["peter_pct"], ls=ls, marker=mk, color=peter_c, mfc="white",
+                label=f"peter-panning (false light) — {s['method']}")
+    pos = [x for x in xs_all if x > 0]
+    if pos and min(xs_all) >= 0 and max(pos) / min(pos) > 50:
+        ax.set_xscale("symlog", linthresh=min(pos))
+    ax.set_xlabel(f"{spec['knob']} [{spec['unit']}]")
+    ax.set_ylabel("pixels [% of evaluated]")
+    ax.set_title(_wrap(spec["title"]), fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fixed = "; ".join(f"{s['method']}: {s['fixed']}" for s in spec["series"] if s["fixed"])
+    if fixed:
+        fig.text(0.01, -0.02, _wrap("fixed: " + fixed, 110), fontsize=7, va="top")
+    return _save(fig, out_dir, spec["stem"])
+
+
+def ao_chart(spec: dict, out_dir: Path) -> dict:
+    plt = _plt()
+    rows = spec["methods"]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(FIGSIZE[0] * 1.25, FIGSIZE[1]), layout="constrained")
+    names = [r["method"] for r in rows]
+    xs = list(range(len(rows)))
+    a1.bar(xs, [r["ssim"] if _finite(r["ssim"]) else 0 for r in rows], color=[method_colour(n) for n in names],
+           label="SSIM of the best run per method")
+    a1.set_xticks(xs)
+    a1.set_xticklabels(names)
+    a1.set_ylabel("SSIM vs ray-traced AO [1 = identical]")
+    a1.set_xlabel("SSAO method")
+    a1.set_ylim(min([0.0] + [r["ssim"] for r in rows if _finite(r["ssim"])]), 1.0)
+    a1.legend(fontsize=7, loc="lower right")
+    w = 0.27
+    for k, (key, label, hatch) in enumerate((("rmse", "all pixels", ""), ("rmse_edges", "edges", "//"),
+                                            ("rmse_interior", "interior", ".."))):
+        a2.bar([x + (k - 1) * w for x in xs], [r[key] if _finite(r[key]) else 0 for r in rows], width=w,
+               color=[method_colour(n) for n in names], hatch=hatch, edgecolor="black", lw=0.5, label=f"RMSE, {label}")
+    a2.set_xticks(xs)
+    a2.set_xticklabels(names)
+    a2.set_ylabel("RMSE vs ray-traced AO [AO units, 0..1]")
+    a2.set_xlabel("SSAO method")
+    a2.legend(fontsize=7)
+    for a in (a1, a2):
+        a.grid(True, axis="y", alpha=0.3)
+    fig.suptitle(_wrap(spec["title"], 90), fontsize=9)
+    return _save(fig, out_dir, spec["stem"])
+
+
+_DRAW = {"pareto": pareto_chart, "resolution": resolution_chart, "bias": bias_chart, "ao": ao_chart}
+
+
+def draw_all(specs: list[dict], out_dir: Path, rel_to: Path) -> None:
+    """Draws every spec into out_dir and sets spec['png'] / spec['svg'] to paths relative to rel_to."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for spec in specs:
+        files = _DRAW[spec["kind"]](spec, out_dir)
+        spec["png"] = files["png"].relative_to(rel_to).as_posix()
+        spec["svg"] = files["svg"].relative_to(rel_to).as_posix()
+        spec["alt"] = spec["title"]
+
+
+def _wrap(text: str, width: int = 80) -> str:
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width)) or text

@@ -1,0 +1,657 @@
+"""Results -> view model: plain dicts that the templates and plots read.
+
+Data first (pytest-mpl style): a results folder (or one compare record) is read
+and turned into JSON-able dicts here; `plots` draws charts from them and
+`render` fills the templates. Nothing in this module draws or writes HTML.
+
+Results folder (written by sweeps)::
+
+    DIR/format.json      {"format": "shadowcheck-results", "version": 1}
+    DIR/results.jsonl    one JSON object per run: the compare record plus
+                         run_id, kind ("shadow" | "ao"), command, pareto
+    DIR/runs/<run_id>/   truth.png raster.png error.png classes.png
+                         aliasing_factor.png result.json (compare.write_outputs)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shlex
+from collections import Counter, defaultdict
+from pathlib import Path
+
+from shadowcheck.errors import InputError
+
+FORMAT_NAME = "shadowcheck-results"
+FORMAT_VERSION = 1
+_RUN_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")
+
+# Units of every metric a record may carry (shown in tables, charts and run pages).
+METRIC_UNITS = {
+    "evaluated_pixels": "pixels",
+    "misclassified_fraction": "fraction of evaluated pixels",
+    "false_lit": "pixels",
+    "false_shadow": "pixels",
+    "acne": "pixels",
+    "peter_panning": "pixels",
+    "aliasing": "pixels",
+    "ssim": "1 = identical",
+    "visibility_mae": "visibility (0..1)",
+    "aliasing_factor_max": "screen pixels per texel",
+    "aliasing_factor_mean": "screen pixels per texel",
+    "aliasing_factor_p95": "screen pixels per texel",
+    "truth_lit_pixels": "pixels",
+    "truth_shadowed_pixels": "pixels",
+    "excluded_shape_mismatch": "pixels",
+    "rmse": "AO (0..1)",
+    "mean_bias": "AO (0..1), raster - truth",
+    "rmse_edges": "AO (0..1)",
+    "rmse_interior": "AO (0..1)",
+}
+
+# Bias knobs of ShadowConfig and the unit each is measured in (config.py).
+BIAS_KNOBS = {
+    "bias_constant": "glPolygonOffset units (depth steps)",
+    "bias_slope": "glPolygonOffset factor (x depth slope)",
+    "bias_world": "scene units along the light ray",
+    "bias_normal": "shadow-map texels x sin(angle)",
+}
+
+# Image roles of a run folder, in display order: (file, caption, legend kind).
+RUN_IMAGES = (
+    ("truth.png", "Truth (ray traced)", None),
+    ("raster.png", "Raster (shadow map)", None),
+    ("classes.png", "Error classes", "classes"),
+    ("error.png", "Errors: false light / false shadow", "error"),
+    ("aliasing_factor.png", "Perspective aliasing factor m", None),
+)
+# (truth, raster) image pairs for the flip / slide control, first found wins.
+COMPARE_PAIRS = (("truth.png", "raster.png"), ("ao_truth.png", "ao_raster.png"), ("truth_ao.png", "raster_ao.png"))
+
+
+# ---------------------------------------------------------------- reading
+
+
+def read_results(results_dir) -> list[dict]:
+    """The rows of a results folder, validated; InputError (one line) when it is not one.
+
+    Uses `shadowcheck.results.read_results` when that module exists and provides
+    it, else reads format.json + results.jsonl itself.
+    """
+    root = Path(results_dir)
+    if not root.is_dir():
+        raise InputError(f"{root}: no such results folder")
+    try:  # the sweep engineer's reader, once it lands
+        from shadowcheck import results as _results  # type: ignore
+
+        reader = getattr(_results, "read_rows", None)
+    except Exception:  # not there (or not importable): our own reader
+        reader = None
+    if reader is not None:
+        rows = reader(root)
+        rows = [dict(r) if not isinstance(r, dict) else r for r in rows]
+    else:
+        rows = _read_results_folder(root)
+    for i, row in enumerate(rows):
+        _check_row(root / "results.jsonl", i + 1, row)
+    seen = Counter(r["run_id"] for r in rows)
+    dup = [k for k, n in seen.items() if n > 1]
+    if dup:
+        raise InputError(f"{root / 'results.jsonl'}: duplicate run_id {dup[0]!r}")
+    return rows
+
+
+def _read_results_folder(root: Path) -> list[dict]:
+    fmt_path = root / "format.json"
+    try:
+        fmt = json.loads(fmt_path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{fmt_path}: missing (not a shadowcheck results folder)") from None
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{fmt_path}: unreadable ({exc})") from None
+    if not isinstance(fmt, dict) or fmt.get("format") != FORMAT_NAME:
+        raise InputError(f"{fmt_path}: format is not {FORMAT_NAME!r}")
+    version = fmt.get("version")
+    if not isinstance(version, int) or version > FORMAT_VERSION or version < 1:
+        raise InputError(f"{fmt_path}: version {version!r} not supported (this shadowcheck reads {FORMAT_VERSION})")
+    jsonl = root / "results.jsonl"
+    try:
+        text = jsonl.read_text()
+    except FileNotFoundError:
+        raise InputError(f"{jsonl}: missing") from None
+    rows = []
+    for n, line in enumerate(text.splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except ValueError as exc:
+            raise InputError(f"{jsonl}:{n}: not JSON ({exc})") from None
+        if not isinstance(row, dict):
+            raise InputError(f"{jsonl}:{n}: not a JSON object")
+        rows.append(row)
+    return rows
+
+
+def _check_row(path: Path, n: int, row: dict) -> None:
+    run_id = row.get("run_id")
+    if not isinstance(run_id, str) or not _RUN_ID.match(run_id):
+        raise InputError(f"{path}:{n}: run_id {run_id!r} missing or not a plain name ([A-Za-z0-9._-])")
+    kind = row.setdefault("kind", "shadow")
+    if kind not in ("shadow", "ao"):
+        raise InputError(f"{path}:{n}: kind {kind!r} is not 'shadow' or 'ao'")
+    for key in ("scene", "metrics"):
+        if key not in row:
+            raise InputError(f"{path}:{n}: run {run_id!r} has no {key!r}")
+    if not isinstance(row["metrics"], dict):
+        raise InputError(f"{path}:{n}: run {run_id!r}: metrics is not an object")
+
+
+# ---------------------------------------------------------------- small helpers
+
+
+def num(value) -> float:
+    """A float, nan for anything missing or not numeric."""
+    if isinstance(value, bool) or value is None:
+        return math.nan
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def raster_ms(row: dict) -> float:
+    return num((row.get("timing") or {}).get("raster_s")) * 1e3
+
+
+def fmt(value, digits: int = 4) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "n/a"
+        if value != 0 and (abs(value) < 1e-3 or abs(value) >= 1e6):
+            return f"{value:.{digits - 1}e}"
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def scene_name(row: dict) -> str:
+    return Path(str(row.get("scene", "?"))).name
+
+
+def config_summary(row: dict) -> str:
+    """Short, human text of a configuration: 'uniform 1024² · bias 2/2 · hard'."""
+    cfg = row.get("config") or {}
+    if row.get("kind") == "ao":
+        parts = [str(cfg.get("method", "?"))]
+        for key, label in (("radius", "R"), ("samples", "n"), ("bias", "bias"), ("blur", "blur")):
+            if key in cfg:
+                parts.append(f"{label} {fmt(cfg[key])}")
+        return " · ".join(parts)
+    method = cfg.get("method", "?")
+    parts = [f"{method} {cfg.get('resolution', '?')}²"]
+    if "pssm" in str(method):
+        parts.append(f"{cfg.get('cascades', '?')} cascades λ{fmt(cfg.get('split_lambda'))}")
+    if cfg.get("lispsm_n") is not None:
+        parts.append(f"n {fmt(cfg['lispsm_n'])}")
+    bias = f"bias {fmt(cfg.get('bias_constant'))}/{fmt(cfg.get('bias_slope'))}"
+    if cfg.get("bias_world"):
+        bias += f" w{fmt(cfg['bias_world'])}"
+    if cfg.get("bias_normal"):
+        bias += f" n{fmt(cfg['bias_normal'])}"
+    parts.append(bias)
+    filt = cfg.get("filter", "hard")
+    parts.append(f"pcf {cfg.get('pcf_size')}×{cfg.get('pcf_size')}" if filt == "pcf" else str(filt))
+    if cfg.get("receiver_plane"):
+        parts.append("receiver-plane")
+    if cfg.get("snap_texels"):
+        parts.append("snapped")
+    return " · ".join(parts)
+
+
+_FLAG_NAMES = {"filter": "--filter"}
+
+
+def command_for(row: dict) -> str:
+    """The stored `command` of a row, or one rebuilt from its record (every option explicit)."""
+    if isinstance(row.get("command"), str) and row["command"].strip():
+        return row["command"]
+    cfg = row.get("config") or {}
+    kind = row.get("kind", "shadow")
+    words = ["shadowcheck", "ao" if kind == "ao" else "compare", str(row.get("scene", "SCENE"))]
+    words += ["--sensor", str(row.get("sensor", 0))]
+    if kind != "ao":
+        words += ["--light", str(row.get("light", 0))]
+    for key in ("width", "height"):
+        if row.get(key) is not None:
+            words += [f"--{key}", str(row[key])]
+    if kind == "ao":
+        for key in ("method", "radius", "samples"):
+            if cfg.get(key) is not None:
+                words += [f"--{key}", str(cfg[key])]
+    else:
+        for key, value in cfg.items():
+            flag = "--" + key.replace("_", "-")
+            if isinstance(value, bool):
+                if value:
+                    words.append(flag)
+            elif value is not None:
+                words += [flag, str(value)]
+    return shlex.join(words)
+
+
+def group_key(row: dict) -> tuple:
+    """Runs of one picture: kind, scene (and its content hash), sensor, light, film size."""
+    return (row.get("kind", "shadow"), str(row.get("scene")), str(row.get("scene_hash", "")), row.get("sensor", 0),
+            row.get("light") if row.get("kind", "shadow") == "shadow" else None, row.get("width"), row.get("height"))
+
+
+def group_title(row: dict) -> str:
+    size = f"{row.get('width', '?')}×{row.get('height', '?')}"
+    if row.get("kind") == "ao":
+        return f"{scene_name(row)} · sensor {row.get('sensor', 0)} · ambient occlusion · {size}"
+    light = f"light {row.get('light', '?')}"
+    if row.get("light_type"):
+        light += f" ({row['light_type']}{', ' + row['light_name'] if row.get('light_name') else ''})"
+    return f"{scene_name(row)} · sensor {row.get('sensor', 0)} · {light} · {size}"
+
+
+def pareto_front(points: list[tuple[float, float, str]]) -> list[str]:
+    """Ids of the points that no other point dominates (both coordinates minimised).
+
+    points: (time, error, id). A point is dominated when another is at least as
+    good on both and strictly better on one, so identical points are all on the
+    front (the rule of shadowcheck.pareto). Points with a nan coordinate are never
+    on the front and dominate nothing. Returned in increasing time.
+    """
+    good = sorted((t, e, i) for t, e, i in points if math.isfinite(t) and math.isfinite(e))
+    front = []
+    for t, e, i in good:
+        dominated = any((t2 <= t and e2 <= e) and (t2 < t or e2 < e) for t2, e2, _ in good)
+        if not dominated:
+            front.append(i)
+    return front
+
+
+def time_budgets(times_ms: list[float]) -> list[float]:
+    """Doubling budgets in ms (…, 0.5, 1, 2, 4, …) that cover the measured times."""
+    finite = [t for t in times_ms if math.isfinite(t) and t > 0]
+    if not finite:
+        return []
+    lo = math.floor(math.log2(min(finite)))
+    hi = math.ceil(math.log2(max(finite)))
+    if hi - lo > 14:  # keep the table short: widen the steps
+        step = math.ceil((hi - lo) / 14)
+    else:
+        step = 1
+    out = [2.0 ** e for e in range(lo, hi + 1, step)]
+    if out[-1] < max(finite):
+        out.append(2.0 ** hi)
+    return out
+
+
+def misclassified_pct(row: dict) -> float:
+    return num(row["metrics"].get("misclassified_fraction")) * 100.0
+
+
+def ssim_of(row: dict) -> float:
+    return num(row["metrics"].get("ssim"))
+
+
+def _score(row: dict) -> tuple:
+    """Lower is better: misclassified first, then higher SSIM, then time."""
+    e = misclassified_pct(row)
+    s = ssim_of(row)
+    return (e if math.isfinite(e) else math.inf, -s if math.isfinite(s) else math.inf, raster_ms(row))
+
+
+# ---------------------------------------------------------------- run pages
+
+
+def run_view(record: dict, folder: Path, *, run_id: str | None = None, back_href: str | None = None) -> dict:
+    """View model of one run page, from a record and the folder holding its PNGs.
+
+    Image paths are relative to `folder` (where the page's index.html goes)."""
+    folder = Path(folder)
+    kind = record.get("kind", "shadow")
+    metrics = record.get("metrics") or {}
+    present = {p.name for p in folder.glob("*.png")} if folder.is_dir() else set()
+    images = []
+    known = set()
+    for name, caption, legend in RUN_IMAGES:
+        known.add(name)
+        if name in present:
+            images.append({"src": name, "caption": caption, "legend": legend, "alt": caption})
+    for name in sorted(present - known):
+        images.append({"src": name, "caption": name[:-4].replace("_", " "), "legend": None, "alt": name})
+    pair = None
+    for a, b in COMPARE_PAIRS:
+        if a in present and b in present:
+            pair = {"a": a, "b": b, "a_label": "truth", "b_label": "raster"}
+            break
+    side = [im for im in images if im["src"] in {"truth.png", "raster.png", "classes.png", "error.png"}]
+    heat = [im for im in images if im["src"] == "aliasing_factor.png"]
+    other = [im for im in images if im not in side and im not in heat]
+    width, height = record.get("width"), record.get("height")
+    metric_rows = [
+        {"name": k, "value": fmt(v) if not isinstance(v, (dict, list)) else json.dumps(v), "unit": METRIC_UNITS.get(k, "")}
+        for k, v in metrics.items()
+    ]
+    if "misclassified_fraction" in metrics:
+        metric_rows.insert(0, {"name": "misclassified (percent)", "value": fmt(misclassified_pct(record)),
+                               "unit": "% of evaluated pixels"})
+    timing = record.get("timing") or {}
+    timing_rows = []
+    for k, v in timing.items():
+        if isinstance(v, dict):
+            for kk, vv in v.items():
+                timing_rows.append({"name": f"{k}.{kk}", "value": fmt(num(vv) * 1e3) if isinstance(vv, (int, float)) else fmt(vv),
+                                    "unit": "ms" if isinstance(vv, (int, float)) else ""})
+        elif k.endswith("_s") and isinstance(v, (int, float)):
+            timing_rows.append({"name": k[:-2] + " time", "value": fmt(num(v) * 1e3), "unit": "ms"})
+        else:
+            timing_rows.append({"name": k, "value": fmt(v), "unit": ""})
+    info = []
+    for key in ("scene", "scene_hash", "sensor", "light", "light_name", "light_type", "width", "height", "truth_key", "machine"):
+        if key in record:
+            info.append({"name": key, "value": fmt(record[key])})
+    for key, value in (record.get("alignment") or {}).items():
+        info.append({"name": f"alignment.{key}", "value": fmt(value)})
+    truth = record.get("truth")
+    if isinstance(truth, dict):
+        for key, value in truth.items():
+            info.append({"name": f"truth.{key}", "value": fmt(value) if not isinstance(value, (dict, list)) else json.dumps(value)})
+    rid = run_id or record.get("run_id") or ""
+    return {
+        "run_id": rid,
+        "kind": kind,
+        "title": f"{group_title(record)} — {config_summary(record)}",
+        "group_title": group_title(record),
+        "config_summary": config_summary(record),
+        "back_href": back_href,
+        "side": side,
+        "heat": heat,
+        "other": other,
+        "pair": pair,
+        "width": width,
+        "height": height,
+        "display_width": _display_width(width, 300),
+        "compare_width": _display_width(width, 640),
+        "metrics": metric_rows,
+        "config": [{"name": k, "value": fmt(v)} for k, v in (record.get("config") or {}).items()],
+        "timing": timing_rows,
+        "info": info,
+        "versions": [{"name": k, "value": str(v)} for k, v in (record.get("versions") or {}).items()],
+        "command": command_for(record),
+        "json_href": "result.json" if (folder / "result.json").exists() else None,
+        "legends": legends(),
+    }
+
+
+def _display_width(width, target: int) -> int | None:
+    """Whole-number magnification of small images (pixels stay square and sharp)."""
+    if not isinstance(width, int) or width <= 0:
+        return None
+    return width * max(1, target // width)
+
+
+def legends() -> dict:
+    """Colour legends of the error images, straight from images.py / metrics.shadow."""
+    from shadowcheck import images
+    from shadowcheck.metrics import shadow as sm
+
+    def entry(name, rgb):
+        return {"name": name, "rgb": list(rgb), "hex": "#%02x%02x%02x" % tuple(rgb)}
+
+    classes = [entry(sm.CLASS_NAMES[code], rgb) for code, rgb in images.CLASS_RGB.items()]
+    classes.append(entry(sm.CLASS_NAMES[sm.CLASS_CORRECT] + " / not evaluated (grey shading)", (140, 140, 140)))
+    classes.append(entry("background", images.BACKGROUND_RGB))
+    error = [
+        entry("false light: raster lit, truth in shadow", images.FALSE_LIGHT_RGB),
+        entry("false shadow: raster shadowed, truth lit", images.FALSE_SHADOW_RGB),
+        entry("correct / not evaluated (grey shading)", (140, 140, 140)),
+        entry("background", images.BACKGROUND_RGB),
+    ]
+    return {"classes": classes, "error": error}
+
+
+# ---------------------------------------------------------------- the report
+
+
+TABLE_COLUMNS = (
+    # key, label, unit, numeric
+    ("run", "run", "", False),
+    ("kind", "kind", "", False),
+    ("scene", "scene", "", False),
+    ("sensor", "sensor", "", True),
+    ("light", "light", "", True),
+    ("size", "size", "pixels", False),
+    ("method", "method", "", False),
+    ("resolution", "resolution", "texels", True),
+    ("config", "configuration", "", False),
+    ("misclassified", "misclassified", "%", True),
+    ("acne", "acne", "pixels", True),
+    ("peter_panning", "peter-panning", "pixels", True),
+    ("aliasing", "aliasing", "pixels", True),
+    ("ssim", "SSIM", "1 = identical", True),
+    ("rmse", "AO RMSE", "AO units", True),
+    ("m_max", "m max", "px / texel", True),
+    ("time", "raster time", "ms", True),
+    ("pareto", "Pareto", "", False),
+    ("command", "command", "", False),
+)
+
+
+def _cell(value, *, numeric: bool, text: str | None = None) -> dict:
+    if numeric:
+        v = num(value)
+        return {"text": text if text is not None else fmt(value), "sort": repr(v) if math.isfinite(v) else ""}
+    s = "" if value is None else str(value)
+    return {"text": text if text is not None else s, "sort": s.lower()}
+
+
+def build_view(rows: list[dict], *, source: str = "") -> dict:
+    """The whole report's view model. Chart files are named here and drawn by plots.py.
+
+    Returns a dict with 'groups' (shadow: per scene, sensor, light and size; the
+    Pareto front and best configuration per time budget), 'ao_groups', 'columns'
+    and 'rows' (the metric table), 'runs' (per run, the keys `render` needs) and
+    'plots' (chart specs: kind, file stem and data)."""
+    groups: dict[tuple, list[dict]] = defaultdict(list)
+    for row in rows:
+        groups[group_key(row)].append(row)
+    pareto_ids: set[str] = set()
+    shadow_groups, ao_groups, plots = [], [], []
+    ordered = sorted(groups.items(), key=lambda kv: (kv[0][0] != "shadow",) + tuple(str(x) for x in kv[0]))
+    for gi, (key, members) in enumerate(ordered):
+        gid = f"g{gi}"
+        first = members[0]
+        devices = sorted({f"{(r.get('timing') or {}).get('timer', '?')} on {(r.get('timing') or {}).get('device', '?')}"
+                          for r in members})
+        if key[0] == "ao":
+            ao_groups.append(_ao_group(gid, members, devices, plots))
+            continue
+        points = [(raster_ms(r), misclassified_pct(r), r["run_id"]) for r in members]
+        front = pareto_front(points)
+        pareto_ids.update(front)
+        by_id = {r["run_id"]: r for r in members}
+        budgets = []
+        for b in time_budgets([p[0] for p in points]):
+            fits = [r for r in members if raster_ms(r) <= b]
+            if not fits:
+                continue
+            best = min(fits, key=_score)
+            budgets.append({
+                "budget_ms": b, "budget": fmt(b, 3), "run_id": best["run_id"], "config": config_summary(best),
+                "misclassified": fmt(misclassified_pct(best)), "ssim": fmt(ssim_of(best)), "time": fmt(raster_ms(best), 3),
+            })
+        group_plots = []
+        pareto_spec = {
+            "kind": "pareto", "stem": f"{gid}-pareto", "title": f"Time vs error: {group_title(first)}",
+            "points": [{"id": r["run_id"], "time_ms": raster_ms(r), "misclassified_pct": misclassified_pct(r),
+                        "method": (r.get("config") or {}).get("method", "?")} for r in members],
+            "front": front,
+        }
+        group_plots.append(pareto_spec)
+        res_spec = _resolution_spec(gid, first, members)
+        if res_spec:
+            group_plots.append(res_spec)
+        group_plots.extend(_bias_specs(gid, first, members))
+        plots.extend(group_plots)
+        shadow_groups.append({
+            "id": gid,
+            "title": group_title(first),
+            "scene": str(first.get("scene")),
+            "count": len(members),
+            "devices": devices,
+            "mixed_devices": len(devices) > 1,
+            "budgets": budgets,
+            "front": [{"run_id": i, "config": config_summary(by_id[i]), "time": fmt(raster_ms(by_id[i]), 3),
+                       "misclassified": fmt(misclassified_pct(by_id[i]))} for i in front],
+            "plots": group_plots,
+        })
+    table_rows = []
+    for row in rows:
+        m = row["metrics"]
+        cfg = row.get("config") or {}
+        shadow = row.get("kind") == "shadow"
+        on_front = row["run_id"] in pareto_ids if shadow else None
+        values = {
+            "run": _cell(row["run_id"], numeric=False),
+            "kind": _cell(row.get("kind"), numeric=False),
+            "scene": _cell(scene_name(row), numeric=False),
+            "sensor": _cell(row.get("sensor"), numeric=True),
+            "light": _cell(row.get("light") if shadow else None, numeric=True, text="" if not shadow else None),
+            "size": _cell(f"{row.get('width')}×{row.get('height')}", numeric=False),
+            "method": _cell(cfg.get("method"), numeric=False),
+            "resolution": _cell(cfg.get("resolution") if shadow else None, numeric=True, text=None if shadow else ""),
+            "config": _cell(config_summary(row), numeric=False),
+            "misclassified": _cell(misclassified_pct(row) if shadow else None, numeric=True, text=None if shadow else ""),
+            "acne": _cell(m.get("acne"), numeric=True, text="" if m.get("acne") is None else None),
+            "peter_panning": _cell(m.get("peter_panning"), numeric=True, text="" if m.get("peter_panning") is None else None),
+            "aliasing": _cell(m.get("aliasing"), numeric=True, text="" if m.get("aliasing") is None else None),
+            "ssim": _cell(m.get("ssim"), numeric=True),
+            "rmse": _cell(m.get("rmse"), numeric=True, text="" if m.get("rmse") is None else None),
+            "m_max": _cell(m.get("aliasing_factor_max"), numeric=True, text="" if m.get("aliasing_factor_max") is None else None),
+            "time": _cell(raster_ms(row), numeric=True, text=fmt(raster_ms(row), 3)),
+            "pareto": _cell("" if on_front is None else ("yes" if on_front else "no"), numeric=False),
+            "command": _cell(command_for(row), numeric=False),
+        }
+        table_rows.append({
+            "run_id": row["run_id"],
+            "href": f"runs/{row['run_id']}/index.html",
+            "cells": [dict(values[k], key=k) for k, *_ in TABLE_COLUMNS],
+            "command": command_for(row),
+            "pareto": bool(on_front),
+        })
+    kinds = Counter(r.get("kind") for r in rows)
+    return {
+        "title": "shadowcheck report",
+        "source": source,
+        "counts": {"runs": len(rows), "shadow": kinds.get("shadow", 0), "ao": kinds.get("ao", 0)},
+        "groups": shadow_groups,
+        "ao_groups": ao_groups,
+        "columns": [{"key": k, "label": label, "unit": unit, "numeric": numeric} for k, label, unit, numeric in TABLE_COLUMNS],
+        "rows": table_rows,
+        "plots": plots,
+        "legends": legends(),
+    }
+
+
+def _resolution_spec(gid: str, first: dict, members: list[dict]) -> dict | None:
+    """Misclassified vs resolution, one line per method: the best row over the other knobs."""
+    series: dict[str, dict[int, float]] = defaultdict(dict)
+    for r in members:
+        cfg = r.get("config") or {}
+        res, method = cfg.get("resolution"), cfg.get("method", "?")
+        e = misclassified_pct(r)
+        if not isinstance(res, int) or not math.isfinite(e):
+            continue
+        series[method][res] = min(e, series[method].get(res, math.inf))
+    if not any(len(v) >= 2 for v in series.values()):
+        return None
+    return {
+        "kind": "resolution", "stem": f"{gid}-resolution", "title": f"Error vs shadow-map resolution: {group_title(first)}",
+        "series": {m: sorted(v.items()) for m, v in sorted(series.items())},
+    }
+
+
+def _bias_specs(gid: str, first: dict, members: list[dict]) -> list[dict]:
+    """Acne and peter-panning vs each bias knob that varies: per method, the slice
+    (all other options fixed) with the most distinct values of that knob."""
+    specs = []
+    for knob, unit in BIAS_KNOBS.items():
+        slices: dict[tuple, list[dict]] = defaultdict(list)
+        for r in members:
+            cfg = r.get("config") or {}
+            if knob not in cfg:
+                continue
+            rest = tuple(sorted((k, repr(v)) for k, v in cfg.items() if k != knob))
+            slices[rest].append(r)
+        by_method: dict[str, tuple] = {}
+        for rest, rs in slices.items():
+            xs = {num(r["config"][knob]) for r in rs}
+            if len(xs) < 2:
+                continue
+            method = rs[0]["config"].get("method", "?")
+            res = num(rs[0]["config"].get("resolution"))
+            score = (len(xs), res)
+            if method not in by_method or score > by_method[method][0]:
+                by_method[method] = (score, rest, rs)
+        if not by_method:
+            continue
+        series = []
+        for method, (_, rest, rs) in sorted(by_method.items()):
+            rs = sorted(rs, key=lambda r: num(r["config"][knob]))
+            fixed = ", ".join(f"{k}={v}" for k, v in rest if k in ("resolution", "bias_constant", "bias_slope",
+                                                                     "bias_world", "bias_normal", "filter") and k != knob)
+            series.append({
+                "method": method,
+                "fixed": fixed,
+                "x": [num(r["config"][knob]) for r in rs],
+                "acne_pct": [100.0 * num(r["metrics"].get("acne")) / max(num(r["metrics"].get("evaluated_pixels")), 1.0)
+                             for r in rs],
+                "peter_pct": [100.0 * num(r["metrics"].get("peter_panning")) / max(num(r["metrics"].get("evaluated_pixels")), 1.0)
+                              for r in rs],
+            })
+        specs.append({
+            "kind": "bias", "stem": f"{gid}-{knob.replace('_', '-')}", "knob": knob, "unit": unit,
+            "title": f"Acne vs peter-panning over {knob}: {group_title(first)}", "series": series,
+        })
+    return specs
+
+
+def _ao_group(gid: str, members: list[dict], devices: list[str], plots: list[dict]) -> dict:
+    first = members[0]
+    best: dict[str, dict] = {}
+    for r in members:
+        method = (r.get("config") or {}).get("method", "?")
+        s = ssim_of(r)
+        if method not in best or (math.isfinite(s) and not s <= ssim_of(best[method])):
+            best[method] = r
+    rows = []
+    for method, r in sorted(best.items()):
+        m = r["metrics"]
+        rows.append({
+            "method": method, "run_id": r["run_id"], "config": config_summary(r),
+            "ssim": num(m.get("ssim")), "rmse": num(m.get("rmse")), "mean_bias": num(m.get("mean_bias")),
+            "rmse_edges": num(m.get("rmse_edges")), "rmse_interior": num(m.get("rmse_interior")),
+            "time_ms": raster_ms(r),
+        })
+    spec = {"kind": "ao", "stem": f"{gid}-ao", "title": f"SSAO vs ray-traced AO: {group_title(first)}", "methods": rows}
+    plots.append(spec)
+    return {
+        "id": gid, "title": group_title(first), "count": len(members), "devices": devices,
+        "mixed_devices": len(devices) > 1,
+        "methods": [dict(r, ssim=fmt(r["ssim"]), rmse=fmt(r["rmse"]), mean_bias=fmt(r["mean_bias"]),
+                         rmse_edges=fmt(r["rmse_edges"]), rmse_interior=fmt(r["rmse_interior"]), time=fmt(r["time_ms"], 3))
+                    for r in rows],
+        "plots": [spec],
+    }
