@@ -249,3 +249,16 @@ def test_snap_to_texels_hand_computed():
     # a sub-texel move or a small change of size keeps the grid where it was
     assert ls.snap_to_texels(0.26, 0.56, 4) == pytest.approx((lo, hi), rel=EXACT)
     assert ls.snap_to_texels(0.25, 0.551, 4) == pytest.approx((lo, hi), rel=EXACT)
+
+
+def test_view_frustum_corners_orthographic_sensor():
+    # Mitsuba's orthographic film spans x in [-1, 1], y in [-1/aspect, 1/aspect] before to_world's scale.
+    to_world = mitsuba_to_world([0, 10, 0], [0, 0, 0], [0, 0, -1]) @ np.diag([2.0, 2.0, 1.0, 1.0])
+    view = View("ortho", "orthographic", to_world, 64, 32, 1.0, 20.0)
+    c = ls.view_frustum_corners(view)
+    np.testing.assert_allclose(c[:4, 1], 9.0, atol=MATRIX)
+    np.testing.assert_allclose(c[4:, 1], -10.0, atol=MATRIX)
+    np.testing.assert_allclose(np.abs(c[:, 0]), 2.0, atol=MATRIX)
+    np.testing.assert_allclose(np.abs(c[:, 2]), 1.0, atol=MATRIX)
+    # the visible depth range is clipped to the scene: heights 0..1 are depths 9..10
+    assert ls.visible_depth_range(view, BOUNDS) == pytest.approx((9.0, 10.0), abs=MATRIX)

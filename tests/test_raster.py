@@ -202,8 +202,14 @@ def test_flat_normals_from_float32_corners():
     np.testing.assert_array_equal(flat_normals(tri), [[0, 1, 0], [0, 0, 0]])
 
 
-def test_gbuffer_matches_analytic_primary_rays(gl):
-    view = perspective_view(160, 120)
+def orthographic_view(width=160, height=120, half_width=5.0):
+    to_world = mitsuba_to_world([0.0, 6.0, 8.0], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]) @ np.diag([half_width, half_width, 1.0, 1.0])
+    return View("ortho", "orthographic", to_world, width, height, 0.1, 100.0)
+
+
+@pytest.mark.parametrize("make_view", [perspective_view, orthographic_view], ids=["perspective", "orthographic"])
+def test_gbuffer_matches_analytic_primary_rays(gl, make_view):
+    view = make_view(160, 120)
     with RasterScene(gl, box_scene(view)) as rs:
         gb = rs.gbuffer(view)
     shape, pos = analytic_gbuffer(view)
@@ -219,7 +225,8 @@ def test_gbuffer_matches_analytic_primary_rays(gl):
     # normals: geometric, unit, turned towards the viewer
     n = gb.normal[same].astype(np.float64)
     np.testing.assert_allclose(np.linalg.norm(n, axis=-1), 1.0, atol=NORMAL_ABS)
-    assert np.all(np.einsum("ij,ij->i", n, view.eye - pos[same]) > 0)
+    to_eye = view.eye - pos[same] if view.kind == "perspective" else -view.forward
+    assert np.all(np.einsum("ij,ij->i", n, np.broadcast_to(to_eye, n.shape)) > 0)
     plane = same & (shape == 0)
     np.testing.assert_allclose(gb.normal[plane], np.broadcast_to([0, 1, 0], gb.normal[plane].shape), atol=NORMAL_ABS)
     # background

@@ -266,8 +266,11 @@ class ShadowRenderer:
 
         def per_map(fn, idx, *arrays):
             """fn(T, *arrays) evaluated with each pixel's own map."""
+            maps = np.unique(idx)
+            if len(maps) == 1:
+                return fn(spaces[maps[0]].texture_matrix, *arrays)
             out = np.zeros(len(idx))
-            for k in np.unique(idx):
+            for k in maps:
                 sel = idx == k
                 out[sel] = fn(spaces[k].texture_matrix, *(a[sel] for a in arrays))
             return out
