@@ -22,8 +22,8 @@ def gl_session():
 @pytest.fixture
 def gl(gl_session):
     assert gl_session.ctx.error == "GL_NO_ERROR", "GL error left over before the test"
-    before = len(gl_session.live())
+    before = {id(obj) for obj in gl_session.live()}
     yield gl_session
     assert gl_session.ctx.error == "GL_NO_ERROR", "the test left a GL error"
-    leaked = gl_session.live()[before:]
+    leaked = [obj for obj in gl_session.live() if id(obj) not in before]
     assert not leaked, f"GL objects not released: {leaked}"

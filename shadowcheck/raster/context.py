@@ -33,7 +33,7 @@ class GL:
     timer: str
     default_framebuffer: moderngl.Framebuffer | None = field(default=None, repr=False)
     _objects: list = field(default_factory=list, repr=False)
-    _cache: dict = field(default_factory=dict, repr=False)
+    cache: dict = field(default_factory=dict, repr=False)  # per-context measured constants
 
     def track(self, obj):
         """Register a GL object (buffer, texture, program, ...) for release; returns it."""
@@ -122,5 +122,5 @@ def gl_context(*, backend: str = "egl"):
         yield gl
     finally:
         gl.release(*reversed(gl._objects))
-        gl._cache.clear()
+        gl.cache.clear()
         ctx.release()

@@ -66,8 +66,8 @@ def polygon_offset_unit(gl) -> float:
     """r of glPolygonOffset for moderngl's depth textures on this context, measured:
     the stored-depth change of a screen-parallel quad per offset unit, rounded to the
     nearest power of two. Cached per context."""
-    if "polygon_offset_r" in gl._cache:
-        return gl._cache["polygon_offset_r"]
+    if "polygon_offset_r" in gl.cache:
+        return gl.cache["polygon_offset_r"]
     import moderngl
 
     ctx = gl.ctx
@@ -94,7 +94,7 @@ def polygon_offset_unit(gl) -> float:
         ctx.polygon_offset = (0.0, 0.0)
     r = (depths[1] - depths[0]) / _CALIBRATION_UNITS
     r = 2.0 ** round(math.log2(r)) if r > 0 else 2.0**-24
-    gl._cache["polygon_offset_r"] = r
+    gl.cache["polygon_offset_r"] = r
     return r
 
 
