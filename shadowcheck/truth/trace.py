@@ -1,0 +1,340 @@
+"""Exact per-pixel truth by ray tracing the scene's own float32 triangles.
+
+`TruthScene` owns one Mitsuba scene made of a single merged triangle mesh built
+from `Scene.triangles()` (design invariant 1: the very triangles the rasterizer
+draws; primitive index i is triangle i, so `shape_ids[i]` is its shape id).
+Use it as a context manager: the Mitsuba scene and its acceleration structure
+are released on exit.
+
+Self-intersection of shadow rays is handled without Mitsuba's `spawn_ray`
+(whose offset grows with |p|): the origin moves off the surface along the
+normal, on the light's side, by `epsilon = SHADOW_RAY_OFFSET_REL * scale`,
+where `scale` is the scene's size (see `TruthScene.scale`); point/spot rays end
+`epsilon` short of the light.
+
+Known limitation: Mitsuba 3.9 builds its Embree scene with RTC_SCENE_FLAG_NONE
+(not Embree's robust mode) and does not let us change that, so on the CPU a
+ray that passes exactly through a shared edge or vertex can slip through a
+mesh (seen: ~1 primary ray in 2e4 on a tessellated sphere, which then reports
+the far side). OptiX (cuda variants) intersects triangles watertightly.
+"""
+
+from __future__ import annotations
+
+import gc
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from shadowcheck import camera
+from shadowcheck.buffers import BACKGROUND, FACING_AWAY, LIT, OUTSIDE, SHADOWED, AOTruth, GBuffer, LightTruth, Truth
+from shadowcheck.scene import Light, Scene, View
+
+# Shadow-ray origin offset, relative to the scene scale (`TruthScene.scale`: the
+# bounding-box diagonal of a re-centred scene). Positions reach us rounded to
+# float32 (up to 2^-24 * |p| off their triangle), the triangles themselves are
+# float32 (neighbours of a tessellated plane are not exactly coplanar: tiny
+# creases), and Embree's float32 ray/triangle test adds a few ulps. Sweep
+# (llvm_ad_rgb, 256x192, planes tilted in 8 random orientations, lit at
+# 85/89.9/89.99 deg by directional and point lights, at the origin and 1e4 away):
+# a 2-triangle rectangle shows acne up to 3e-8 and none from 1e-7; the 256-slice
+# disk fan (slivers at its centre) up to 3e-7 (21 px) and none from 1e-6; a lone
+# sphere lit from random directions none from 1e-7. 1e-5 leaves a 30x margin
+# over the worst case and still hides only occluders closer than 1e-5 * scale
+# (0.3 mm in a 30 m scene; Mitsuba's spawn_ray offset is ~1e-3 at |p| = 10).
+SHADOW_RAY_OFFSET_REL = 1e-5
+
+# Rays per Dr.Jit wavefront: bounds the memory of one kernel launch (about
+# 100 bytes per ray) while keeping whole images (up to 4096 x 4096) in one go.
+MAX_WAVEFRONT = 1 << 24
+
+
+def release_memory() -> None:
+    """Free Dr.Jit memory of objects that are gone (after `del`): collect Python
+    garbage, wait for pending kernels, then return cached allocations."""
+    gc.collect()
+    try:
+        import drjit as dr
+
+        dr.sync_thread()
+        dr.flush_malloc_cache()
+    except ImportError:  # pragma: no cover - drjit is a dependency
+        pass
+
+
+@dataclass(frozen=True, eq=False)
+class RayHits:
+    """Closest hits of a batch of N rays.
+
+    t: (N,) float32 ray parameter of the hit (inf where none), in units of the
+    direction's length. prim: (N,) int64 triangle index into `Scene.triangles()`
+    (-1 where none). uv: (N, 2) float32 barycentrics (b1, b2) of the hit:
+    point = (1 - b1 - b2) * v0 + b1 * v1 + b2 * v2.
+    """
+
+    t: np.ndarray
+    prim: np.ndarray
+    uv: np.ndarray
+
+    @property
+    def hit(self) -> np.ndarray:
+        return self.prim >= 0
+
+
+class TruthScene:
+    """Ray-tracing truth for one `Scene` (a context manager that owns Mitsuba state).
+
+    >>> with TruthScene(scene) as ts:
+    ...     gb = ts.gbuffer(scene.view(0))
+    ...     lt = ts.light(gb, scene.light(0))
+    """
+
+    def __init__(self, scene: Scene, *, offset_rel: float = SHADOW_RAY_OFFSET_REL):
+        from shadowcheck.truth import variant
+
+        self._mi = variant.mitsuba()
+        tris, ids = scene.triangles()
+        self.scene = scene
+        self.triangles = np.ascontiguousarray(tris, dtype=np.float32)  # (N, 3, 3)
+        self.shape_ids = np.ascontiguousarray(ids, dtype=np.int32)  # (N,)
+        corners = self.triangles.astype(np.float64)
+        n = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+        length = np.linalg.norm(n, axis=-1, keepdims=True)
+        self.face_normals = np.divide(n, length, out=np.zeros_like(n), where=length > 0)  # (N, 3) unit
+        if len(tris):
+            lo, hi = corners.reshape(-1, 3).min(axis=0), corners.reshape(-1, 3).max(axis=0)
+            diag = float(np.linalg.norm(hi - lo))
+            reach = float(np.abs(corners).max())
+        else:
+            diag = reach = 0.0
+        # The scale that position errors are relative to: the scene's size, or its
+        # distance from the frame origin when it was not re-centred.
+        self.scale = max(diag, 2.0 * reach, 1e-30)
+        self.epsilon = float(offset_rel) * self.scale
+        self._mesh = None
+        self._mi_scene = self._build()
+
+    # -- lifetime
+
+    def _build(self):
+        mi = self._mi
+        count = len(self.triangles)
+        if count == 0:
+            return mi.load_dict({"type": "scene"})
+        mesh = mi.Mesh("shadowcheck_truth", 3 * count, count)
+        params = mi.traverse(mesh)
+        params["vertex_positions"] = mi.Float(self.triangles.reshape(-1))
+        params["faces"] = mi.UInt32(np.arange(3 * count, dtype=np.uint32))
+        params.update()
+        self._mesh = mesh
+        return mi.load_dict({"type": "scene", "truth_mesh": mesh})
+
+    def __enter__(self) -> "TruthScene":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release the Mitsuba scene and its acceleration structure (idempotent)."""
+        if self._mi_scene is None:
+            return
+        self._mi_scene = None
+        self._mesh = None
+        release_memory()
+
+    @property
+    def mi_scene(self):
+        """The Mitsuba scene (for truth/ao.py and other tracers): one mesh whose
+        primitive i is triangle i of `Scene.triangles()`."""
+        if self._mi_scene is None:
+            raise RuntimeError("TruthScene is closed")
+        return self._mi_scene
+
+    @property
+    def mitsuba(self):
+        return self._mi
+
+    # -- raw tracing (numpy in, numpy out)
+
+    def _rays(self, origins, directions, maxt):
+        mi = self._mi
+        o = np.asarray(origins, dtype=np.float32).reshape(-1, 3)
+        d = np.asarray(directions, dtype=np.float32).reshape(-1, 3)
+        m = np.broadcast_to(np.asarray(maxt, dtype=np.float32), (len(o),))
+        ray = mi.Ray3f(
+            mi.Point3f(*(mi.Float(np.ascontiguousarray(o[:, k])) for k in range(3))),
+            mi.Vector3f(*(mi.Float(np.ascontiguousarray(d[:, k])) for k in range(3))),
+        )
+        ray.maxt = mi.Float(np.ascontiguousarray(m))
+        return ray
+
+    def intersect(self, origins, directions, maxt, *, coherent: bool = False) -> RayHits:
+        """Closest hits of rays (origins (N, 3), directions (N, 3), maxt (N,) or scalar).
+
+        Rays start exactly at their origins (no offset is added here) and hits
+        with t in (0, maxt) count.
+        """
+        import drjit as dr
+
+        mi = self._mi
+        o = np.asarray(origins).reshape(-1, 3)
+        n = len(o)
+        t_out = np.full(n, np.inf, np.float32)
+        prim_out = np.full(n, -1, np.int64)
+        uv_out = np.zeros((n, 2), np.float32)
+        if n == 0 or len(self.triangles) == 0:
+            return RayHits(t_out, prim_out, uv_out)
+        d = np.asarray(directions).reshape(-1, 3)
+        m = np.broadcast_to(np.asarray(maxt, dtype=np.float64), (n,))
+        for a in range(0, n, MAX_WAVEFRONT):
+            b = min(n, a + MAX_WAVEFRONT)
+            ray = self._rays(o[a:b], d[a:b], m[a:b])
+            pi = self.mi_scene.ray_intersect_preliminary(ray, coherent=mi.Bool(coherent))
+            dr.eval(pi.t, pi.prim_index, pi.prim_uv)
+            t = np.array(pi.t, dtype=np.float32)
+            hit = np.isfinite(t)
+            prim = np.array(pi.prim_index, dtype=np.int64)
+            uv = np.stack([np.array(pi.prim_uv.x, np.float32), np.array(pi.prim_uv.y, np.float32)], -1)
+            del pi, ray
+            t_out[a:b] = np.where(hit, t, np.inf)
+            prim_out[a:b] = np.where(hit, prim, -1)
+            uv_out[a:b] = np.where(hit[:, None], uv, 0.0)
+        return RayHits(t_out, prim_out, uv_out)
+
+    def occluded(self, origins, directions, maxt) -> np.ndarray:
+        """(N,) bool: does each ray hit anything with t in (0, maxt)? (any-hit, faster
+        than `intersect`; for AO and other visibility queries)."""
+        import drjit as dr
+
+        o = np.asarray(origins).reshape(-1, 3)
+        n = len(o)
+        out = np.zeros(n, bool)
+        if n == 0 or len(self.triangles) == 0:
+            return out
+        d = np.asarray(directions).reshape(-1, 3)
+        m = np.broadcast_to(np.asarray(maxt, dtype=np.float64), (n,))
+        for a in range(0, n, MAX_WAVEFRONT):
+            b = min(n, a + MAX_WAVEFRONT)
+            ray = self._rays(o[a:b], d[a:b], m[a:b])
+            hit = self.mi_scene.ray_test(ray)
+            dr.eval(hit)
+            out[a:b] = np.array(hit, dtype=bool)
+            del hit, ray
+        return out
+
+    def hit_points(self, hits: RayHits) -> np.ndarray:
+        """(N, 3) float64 hit positions from barycentrics on the float32 triangles
+        (exactly on the triangle plane, unlike o + t d); nan where no hit."""
+        out = np.full((len(hits.prim), 3), np.nan)
+        h = hits.hit
+        tri = self.triangles[hits.prim[h]].astype(np.float64)
+        b1 = hits.uv[h, 0:1].astype(np.float64)
+        b2 = hits.uv[h, 1:2].astype(np.float64)
+        out[h] = (1.0 - b1 - b2) * tri[:, 0] + b1 * tri[:, 1] + b2 * tri[:, 2]
+        return out
+
+    def offset_origins(self, positions: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """Ray origins for secondary rays: positions moved by `epsilon` along normals
+        (which must point to the side the rays leave towards). float64 (..., 3)."""
+        return np.asarray(positions, np.float64) + self.epsilon * np.asarray(normals, np.float64)
+
+    # -- truth
+
+    def ao(self, gbuffer: GBuffer, *, radius: float, samples: int, seed: int = 0, **options) -> AOTruth:
+        """Ambient-occlusion truth at the G-buffer's hits (`shadowcheck.truth.ao.trace_ao`)."""
+        from shadowcheck.truth.ao import trace_ao
+
+        return trace_ao(self, gbuffer, radius=radius, samples=samples, seed=seed, **options)
+
+    def gbuffer(self, view: View) -> GBuffer:
+        """Primary hits through every pixel centre of `view` (one wavefront)."""
+        h, w = view.height, view.width
+        origins, dirs, t_min, t_max = camera.primary_rays(view)
+        o = (origins + dirs * t_min[..., None]).reshape(-1, 3)
+        d = dirs.reshape(-1, 3)
+        hits = self.intersect(o, d, (t_max - t_min).reshape(-1), coherent=True)
+        hit = hits.hit
+        pos = self.hit_points(hits)
+        normal = np.zeros((len(d), 3))
+        nrm = self.face_normals[hits.prim[hit]]
+        flip = np.einsum("ij,ij->i", nrm, d[hit]) > 0.0
+        nrm[flip] *= -1.0
+        normal[hit] = nrm
+        depth = np.full(len(d), np.inf)
+        depth[hit] = camera.eye_depth(view, pos[hit])
+        shape_id = np.full(len(d), -1, np.int32)
+        shape_id[hit] = self.shape_ids[hits.prim[hit]]
+        return GBuffer(
+            depth=depth.astype(np.float32).reshape(h, w),
+            position=pos.astype(np.float32).reshape(h, w, 3),
+            normal=normal.astype(np.float32).reshape(h, w, 3),
+            shape_id=shape_id.reshape(h, w),
+        )
+
+    def light(self, gbuffer: GBuffer, light: Light) -> LightTruth:
+        """Per-pixel light states and occluder distances for one light (one shadow
+        ray per pixel that faces the light and lies inside its cone)."""
+        shape = gbuffer.shape
+        state = np.full(shape, BACKGROUND, np.uint8)
+        occ = np.full(shape, np.inf, np.float32)
+        cov = gbuffer.shape_id >= 0
+        p = gbuffer.position[cov].astype(np.float64)
+        n = gbuffer.normal[cov].astype(np.float64)
+        if light.kind == "directional":
+            to_light = np.broadcast_to(-np.asarray(light.direction, np.float64), p.shape)
+        elif light.kind in ("point", "spot"):
+            to_light = np.asarray(light.position, np.float64) - p
+            to_light = to_light / np.linalg.norm(to_light, axis=-1, keepdims=True)
+        else:
+            raise ValueError(f"unknown light kind {light.kind!r}")
+        with np.errstate(invalid="ignore"):
+            facing = ~(np.einsum("ij,ij->i", n, to_light) > 0.0)  # n.l <= 0 (nan: the light sits on p)
+            outside = np.zeros(len(p), bool)
+            if light.kind == "spot":
+                axis = np.asarray(light.direction, np.float64)
+                cos_angle = -(to_light @ axis)
+                outside = ~facing & ~(cos_angle >= np.cos(np.radians(light.cutoff_deg)))
+        sub = np.where(facing, FACING_AWAY, np.where(outside, OUTSIDE, LIT)).astype(np.uint8)
+        trace = ~facing & ~outside
+        if trace.any():
+            pt = p[trace]
+            o = self.offset_origins(pt, n[trace])
+            if light.kind == "directional":
+                d = to_light[trace]
+                maxt = np.full(len(o), 2.0 * self.scale + 1.0)
+            else:
+                d = np.asarray(light.position, np.float64) - o
+                length = np.linalg.norm(d, axis=-1)
+                d = d / length[:, None]
+                maxt = np.maximum(length - self.epsilon, 0.0)
+            hits = self.intersect(o, d, maxt)
+            blocked = hits.hit
+            dist = np.full(len(o), np.inf)
+            dist[blocked] = np.linalg.norm(
+                o[blocked] + hits.t[blocked, None].astype(np.float64) * d[blocked] - pt[blocked], axis=-1
+            )
+            tsub = np.where(blocked, SHADOWED, LIT).astype(np.uint8)
+            sub[trace] = tsub
+            occ_sub = np.full(len(p), np.inf)
+            occ_sub[trace] = dist
+            occ[cov] = occ_sub.astype(np.float32)
+        state[cov] = sub
+        return LightTruth(state=state, occluder_distance=occ)
+
+
+def compute_truth(scene: Scene, view: View | int, light_indices=None) -> Truth:
+    """G-buffer and per-light truth for one view (all lights when light_indices is None).
+
+    `Truth.seconds` is the wall time of this call (building the BVH included).
+    """
+    t0 = time.perf_counter()
+    if isinstance(view, (int, np.integer)):
+        view = scene.view(int(view))
+    indices = range(len(scene.lights)) if light_indices is None else [int(j) for j in light_indices]
+    lights = [scene.light(j) for j in indices]
+    with TruthScene(scene) as ts:
+        gb = ts.gbuffer(view)
+        out = {li.index: ts.light(gb, li) for li in lights}
+    return Truth(gbuffer=gb, lights=out, seconds=time.perf_counter() - t0)
