@@ -1,0 +1,850 @@
+"""Sweeps: scenes x sensors x lights x a grid of options, each run against the truth.
+
+    sweep = load_sweep("sweeps/default.toml")      # TOML -> Sweep (InputError on bad input)
+    plan = plan_sweep(sweep)                        # loads the scenes -> Run list (deterministic run_ids)
+    report = run_sweep(sweep, "out/", workers=2)    # truth first (deduplicated), then the runs
+
+The truth of every (scene content, view, light, size, truth options) the pending
+runs need is computed once, in a first phase, into the reference store
+(deduplicated by `reference.entry_key`); the runs then read it from the store.
+Rows are written by this process (the driver) only, as runs complete, in the
+results folder format of `shadowcheck.results`; a rerun skips completed run_ids.
+
+Run kinds are pluggable (`register_kind`, interface `RunKind`): "shadow" (shadow
+maps, through `shadowcheck.compare`) is built in; "ao" (SSAO, through
+`shadowcheck.ao_run`) is available when that module is installed.
+Tasks are top-level functions of picklable dicts, so the same code runs in this
+process, in spawned worker processes or on Dask workers (`shadowcheck.executors`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import importlib
+import itertools
+import json
+import os
+import shlex
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+from shadowcheck.errors import InputError
+
+MAX_RUNS = 100_000
+DEFAULT_LOADER = "shadowcheck.truth.loader:load_scene"
+TOP_LEVEL_KEYS = ("name", "description", "scenes", "sensors", "lights", "width", "height")
+
+
+# ----------------------------------------------------------------------------- sweep files
+
+
+@dataclass(frozen=True)
+class SceneEntry:
+    """One scene of a sweep. path: absolute; label: how rows and messages name it
+    (relative to the working directory when inside it). sensors / lights: indices,
+    or None for every sensor / every shadow-casting light."""
+
+    path: str
+    label: str
+    sensors: tuple[int, ...] | None = (0,)
+    lights: tuple[int, ...] | None = (0,)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    path: str
+    scenes: tuple[SceneEntry, ...]
+    width: int | None = None
+    height: int | None = None
+    configs: dict = field(default_factory=dict)  # kind name -> tuple of normalised config dicts
+    name: str = ""
+
+
+def _display_path(path: Path) -> str:
+    rel = os.path.relpath(path)
+    return rel if not rel.startswith("..") else str(path)
+
+
+def _indices(value, where: str, what: str):
+    if value == "all":
+        return None
+    if isinstance(value, int) and not isinstance(value, bool):
+        value = [value]
+    if not isinstance(value, list) or not value or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0
+                                                           for v in value):
+        raise InputError(f"{where}: {what} must be \"all\" or a non-empty list of integers >= 0 (got {value!r})")
+    return tuple(dict.fromkeys(value))
+
+
+def _size(value, where: str, what: str):
+    if value is None:
+        return None
+    if not isinstance(value, int) or isinstance(value, bool) or not 1 <= value <= 16384:
+        raise InputError(f"{where}: {what} {value!r}: must be an integer in [1, 16384]")
+    return value
+
+
+def load_sweep(path) -> Sweep:
+    """Parse and validate a sweep TOML file (format: docs/sweeps.md)."""
+    import tomllib
+
+    path = Path(path)
+    where = _display_path(path.absolute())
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{where}: no such sweep file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{where}: unreadable ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{where}: malformed TOML ({exc})") from None
+    return parse_sweep(data, where=where, base=path.absolute().parent)
+
+
+def parse_sweep(data: dict, *, where: str = "<sweep>", base: Path | None = None) -> Sweep:
+    """A Sweep from parsed TOML; scene paths are relative to `base` (the file's folder)."""
+    base = Path(base or os.getcwd())
+    kinds = available_kinds()
+    unknown = [k for k in data if k not in TOP_LEVEL_KEYS and k not in kinds]
+    if unknown:
+        hint = ""
+        if "ao" in unknown and "ao" not in kinds:
+            hint = " ([ao] needs shadowcheck.ao_run with a SWEEP_KIND, which this installation lacks)"
+        raise InputError(f"{where}: unknown key(s) {', '.join(unknown)} (allowed: "
+                         f"{', '.join(TOP_LEVEL_KEYS + tuple(kinds))}){hint}")
+    sensors = _indices(data.get("sensors", [0]), where, "sensors")
+    lights = _indices(data.get("lights", [0]), where, "lights")
+    scenes_in = data.get("scenes")
+    if isinstance(scenes_in, (str, dict)):
+        scenes_in = [scenes_in]
+    if not isinstance(scenes_in, list) or not scenes_in:
+        raise InputError(f"{where}: scenes must be a non-empty list of scene files")
+    scenes = []
+    for i, entry in enumerate(scenes_in):
+        w = f"{where}: scenes[{i}]"
+        if isinstance(entry, str):
+            entry = {"path": entry}
+        if not isinstance(entry, dict) or not isinstance(entry.get("path"), str):
+            raise InputError(f"{w}: expected a path or a table with path = \"...\"")
+        extra = set(entry) - {"path", "sensors", "lights"}
+        if extra:
+            raise InputError(f"{w}: unknown key(s) {', '.join(sorted(extra))} (allowed: path, sensors, lights)")
+        p = (base / entry["path"]).resolve()
+        if not p.is_file():
+            raise InputError(f"{w}: no such scene file: {entry['path']} (relative to {_display_path(base)})")
+        scenes.append(SceneEntry(
+            path=str(p), label=_display_path(p),
+            sensors=_indices(entry["sensors"], w, "sensors") if "sensors" in entry else sensors,
+            lights=_indices(entry["lights"], w, "lights") if "lights" in entry else lights,
+        ))
+    configs = {}
+    for name, kind in kinds.items():
+        if name in data:
+            section = data[name]
+            if not isinstance(section, dict):
+                raise InputError(f"{where}: [{name}] must be a table")
+            configs[name] = tuple(kind.parse(section, f"{where}: [{name}]"))
+    if not configs:
+        raise InputError(f"{where}: nothing to run: add a [shadow] section{' or an [ao] section' if 'ao' in kinds else ''}")
+    name = data.get("name", "")
+    if not isinstance(name, str):
+        raise InputError(f"{where}: name must be a string")
+    return Sweep(path=where, scenes=tuple(scenes), width=_size(data.get("width"), where, "width"),
+                 height=_size(data.get("height"), where, "height"), configs=configs, name=name)
+
+
+def expand_grid(section: dict, where: str, normalise) -> list[dict]:
+    """The configurations of one [kind] section, in file order, without duplicates.
+
+    Every key is an option with one value (fixed) or a list of values (one axis
+    of the cartesian product), or a free name whose value is a list of tables
+    (options that vary together: one axis whose entries set several options).
+    `runs` is a list of explicit configurations, added after the product; they
+    start from the defaults, not from the grid. `normalise(values, where)`
+    validates one configuration and returns its full, canonical dict.
+    """
+    axes = []
+    for key, value in section.items():
+        if key == "runs":
+            continue
+        if isinstance(value, list):
+            if not value:
+                raise InputError(f"{where} {key}: an empty list leaves nothing to run")
+            if all(isinstance(v, dict) for v in value):
+                axes.append([dict(v) for v in value])
+            elif any(isinstance(v, (dict, list)) for v in value):
+                raise InputError(f"{where} {key}: a list must hold plain values or tables (for options that vary together)")
+            else:
+                axes.append([{key: v} for v in value])
+        elif isinstance(value, dict):
+            raise InputError(f"{where} {key}: a table is not an option value (did you mean a list of tables?)")
+        else:
+            axes.append([{key: value}])
+    runs = section.get("runs", [])
+    if not isinstance(runs, list) or not all(isinstance(r, dict) for r in runs):
+        raise InputError(f"{where} runs: must be an array of tables ([[...runs]])")
+    out, seen = [], set()
+
+    def add(values, w):
+        cfg = normalise(values, w)
+        key = json.dumps(cfg, sort_keys=True)
+        if key not in seen:
+            seen.add(key)
+            out.append(cfg)
+
+    if axes or not runs:
+        for combo in itertools.product(*axes):
+            merged = {}
+            for part in combo:
+                clash = set(merged) & set(part)
+                if clash:
+                    raise InputError(f"{where}: option(s) {', '.join(sorted(clash))} set by two grid axes")
+                merged.update(part)
+            add(merged, where)
+            if len(out) > MAX_RUNS:
+                raise InputError(f"{where}: the grid has more than {MAX_RUNS} configurations")
+    for i, r in enumerate(runs):
+        add(dict(r), f"{where} runs[{i}]")
+    return out
+
+
+def normalise_dataclass(cls, values: dict, where: str) -> dict:
+    """Validate `values` as options of the frozen config dataclass `cls`; ints given
+    for float options become floats (so 2 and 2.0 are the same configuration)."""
+    types = {f.name: str(f.type) for f in fields(cls)}
+    unknown = sorted(set(values) - set(types))
+    if unknown:
+        raise InputError(f"{where}: unknown option(s) {', '.join(unknown)} (known: {', '.join(types)})")
+    clean = {}
+    for k, v in values.items():
+        t = types[k]
+        number = isinstance(v, (int, float)) and not isinstance(v, bool)
+        if "float" in t and number:
+            v = float(v)
+        elif "float" in t:
+            raise InputError(f"{where}: {k} {v!r}: must be a number")
+        elif t == "int" and not (number and isinstance(v, int)):
+            raise InputError(f"{where}: {k} {v!r}: must be an integer")
+        elif t == "bool" and not isinstance(v, bool):
+            raise InputError(f"{where}: {k} {v!r}: must be true or false")
+        elif t == "str" and not isinstance(v, str):
+            raise InputError(f"{where}: {k} {v!r}: must be a string")
+        clean[k] = v
+    try:
+        return cls(**clean).as_dict()
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{where}: bad option value ({exc})") from None
+
+
+# ----------------------------------------------------------------------------- run kinds
+
+
+class RunKind:
+    """What a kind of run is (subclass it; `ref` must import back to the instance).
+
+    Driver side: parse(section, where) -> list of config dicts; uses_light;
+    truth_key(scene, view, light, config) -> str; command(run) -> str.
+    Worker side: truth(scene, view, light, config, store) -> compare.TruthInfo;
+    run(scene, sensor, view, light, config, store, gl) -> (record, {file name: bytes}, warning);
+    optional warmup_key(payload) / warmup(scene, view, light, config, gl): an untimed
+    render the first time a worker meets a key, so that timings are of a warm
+    context (shader compilation and first allocations are not measured).
+    """
+
+    name = ""
+    ref = ""  # "module:attribute" of the instance, for worker processes
+    uses_light = True
+
+    def parse(self, section: dict, where: str) -> list[dict]:
+        raise NotImplementedError
+
+    def truth_key(self, scene, view, light, config) -> str:
+        raise NotImplementedError
+
+    def truth(self, scene, view, light, config, store):
+        raise NotImplementedError
+
+    def run(self, scene, sensor, view, light, config, store, gl):
+        raise NotImplementedError
+
+    def command(self, run: "Run") -> str:
+        raise NotImplementedError
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def _fmt_value(value) -> str:
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+class ShadowKind(RunKind):
+    """Shadow maps: `compare.shadow_truth` + `compare.shadow_raster` + `compare.result_record`."""
+
+    name = "shadow"
+    ref = "shadowcheck.sweep:SHADOW"
+    uses_light = True
+
+    def parse(self, section, where):
+        from shadowcheck.config import ShadowConfig
+
+        return expand_grid(section, where, lambda values, w: normalise_dataclass(ShadowConfig, values, w))
+
+    def truth_key(self, scene, view, light, config):
+        from shadowcheck.reference import entry_key
+
+        return entry_key(scene.content_hash, view, light)[0]
+
+    def truth(self, scene, view, light, config, store):
+        from shadowcheck import compare
+
+        _, _, info = compare.shadow_truth(scene, view, light, store=store)
+        return info
+
+    # Options that do not change what GL objects a raster creates (no warm-up of their own).
+    _NO_WARMUP = ("bias_constant", "bias_slope", "bias_world", "bias_normal", "split_lambda", "lispsm_n")
+
+    def warmup_key(self, payload):
+        return (payload["scene_path"], payload["width"], payload["height"],
+                tuple(sorted((k, v) for k, v in payload["config"].items() if k not in self._NO_WARMUP)))
+
+    def warmup(self, scene, view, light, config, gl):
+        from shadowcheck import compare
+        from shadowcheck.config import ShadowConfig
+
+        compare.shadow_raster(scene, view, light, ShadowConfig(**config), gl)
+
+    def run(self, scene, sensor, view, light, config, store, gl):
+        from shadowcheck import compare
+        from shadowcheck.config import ShadowConfig
+
+        cfg = ShadowConfig(**config)
+        gb, lt, info = compare.shadow_truth(scene, view, light, store=store)
+        raster = compare.shadow_raster(scene, view, light, cfg, gl)
+        record, images = compare.result_record(scene, sensor, view, light, cfg, gb, lt, raster, info)
+        with tempfile.TemporaryDirectory(prefix="shadowcheck-run-") as tmp:
+            written = compare.write_outputs(Path(tmp), light, gb, lt, raster, images, record)
+            files = {p.name: p.read_bytes() for p in written}
+        return record, files, info.warning
+
+    def command(self, run):
+        from shadowcheck.config import ShadowConfig
+
+        args = ["shadowcheck", "compare", run.scene, "--sensor", str(run.sensor), "--light", str(run.light),
+                "--width", str(run.width), "--height", str(run.height)]
+        for f in fields(ShadowConfig):
+            value = run.config.get(f.name)
+            if isinstance(value, bool):
+                if value:
+                    args.append(_flag(f.name))
+            elif value is not None:
+                args += [_flag(f.name), _fmt_value(value)]
+        return shlex.join(args)
+
+
+SHADOW = ShadowKind()
+
+
+class AOKind(RunKind):
+    """SSAO against ray-traced AO, through `shadowcheck.ao_run` (ao_truth, ao_raster,
+    result_record, write_outputs). A configuration is the SSAO options plus the
+    truth's `truth_samples` and `seed` (the `ao` command's options); the truth
+    radius is the SSAO radius. No light: rows have "light": null."""
+
+    name = "ao"
+    ref = "shadowcheck.sweep:AO"
+    uses_light = False
+    TRUTH_OPTIONS = ("truth_samples", "seed")
+
+    def parse(self, section, where):
+        return expand_grid(section, where, self.normalise)
+
+    def normalise(self, values, where):
+        from shadowcheck.config import AOTruthConfig, SSAOConfig
+
+        values = dict(values)
+        truth = {k: values.pop(k) for k in self.TRUTH_OPTIONS if k in values}
+        ssao = normalise_dataclass(SSAOConfig, values, where)
+        d = AOTruthConfig()
+        t = {"samples": truth.get("truth_samples", d.samples), "seed": truth.get("seed", d.seed)}
+        normalise_dataclass(AOTruthConfig, {"radius": ssao["radius"], **t}, where)
+        return {**ssao, "truth_samples": t["samples"], "seed": t["seed"]}
+
+    @staticmethod
+    def _configs(config):
+        from shadowcheck.config import AOTruthConfig, SSAOConfig
+
+        ssao = SSAOConfig(**{k: v for k, v in config.items() if k not in AOKind.TRUTH_OPTIONS})
+        return ssao, AOTruthConfig(radius=ssao.radius, samples=config["truth_samples"], seed=config["seed"])
+
+    def truth_key(self, scene, view, light, config):
+        from shadowcheck.reference import entry_key
+
+        return entry_key(scene.content_hash, view, None, ao=self._configs(config)[1].as_dict())[0]
+
+    def truth(self, scene, view, light, config, store):
+        from shadowcheck import ao_run
+
+        _, _, info = ao_run.ao_truth(scene, view, self._configs(config)[1], store=store)
+        return info
+
+    def warmup_key(self, payload):
+        c = payload["config"]
+        return (payload["scene_path"], payload["width"], payload["height"], c["method"], c["samples"], c["blur"])
+
+    def warmup(self, scene, view, light, config, gl):
+        from shadowcheck import ao_run
+
+        ao_run.ao_raster(scene, view, self._configs(config)[0], gl)
+
+    def run(self, scene, sensor, view, light, config, store, gl):
+        from shadowcheck import ao_run
+
+        ssao, truth_cfg = self._configs(config)
+        truth_gb, t, info = ao_run.ao_truth(scene, view, truth_cfg, store=store)
+        raster = ao_run.ao_raster(scene, view, ssao, gl)
+        record, images = ao_run.result_record(scene, sensor, view, ssao, truth_cfg, truth_gb, t, raster, info)
+        outputs = {"truth": t.ao, "stderr": t.stderr, "raster": raster.ao, "truth_gb": truth_gb,
+                   "raster_gb": raster.gbuffer, "warning": info.warning, **images}
+        with tempfile.TemporaryDirectory(prefix="shadowcheck-run-") as tmp:
+            written = ao_run.write_outputs(Path(tmp), record, outputs)
+            files = {p.name: p.read_bytes() for p in written}
+        return record, files, info.warning
+
+    def command(self, run):
+        c = run.config
+        args = ["shadowcheck", "ao", run.scene, "--sensor", str(run.sensor), "--width", str(run.width),
+                "--height", str(run.height)]
+        for k in ("method", "radius", "samples", "truth_samples", "seed", "bias", "blur", "blur_depth_sigma"):
+            args += [_flag(k), _fmt_value(c[k])]
+        return shlex.join(args)
+
+
+AO = AOKind()
+_KINDS: dict[str, RunKind] = {SHADOW.name: SHADOW}
+
+
+def register_kind(kind: RunKind) -> None:
+    _KINDS[kind.name] = kind
+
+
+def available_kinds() -> dict[str, RunKind]:
+    """The registered kinds, plus "ao" when shadowcheck.ao_run exists (its own
+    SWEEP_KIND if it defines one, else the AOKind adapter over its functions)."""
+    if "ao" not in _KINDS:
+        import importlib.util
+
+        if importlib.util.find_spec("shadowcheck.ao_run") is not None:
+            mod = importlib.import_module("shadowcheck.ao_run")
+            kind = getattr(mod, "SWEEP_KIND", None)
+            if kind is None and all(hasattr(mod, f) for f in ("ao_truth", "ao_raster", "result_record", "write_outputs")):
+                kind = AO
+            if kind is not None:
+                _KINDS["ao"] = kind
+    return dict(_KINDS)
+
+
+def _resolve(ref: str):
+    module, _, attr = ref.partition(":")
+    obj = importlib.import_module(module)
+    for part in attr.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+# ----------------------------------------------------------------------------- planning
+
+
+@dataclass(frozen=True)
+class Run:
+    """One planned run: everything a worker needs, as plain data."""
+
+    run_id: str
+    kind: str
+    scene: str  # label (rows, commands)
+    scene_path: str  # absolute
+    scene_hash: str
+    sensor: int
+    light: int | None
+    width: int
+    height: int
+    config: dict
+    truth_key: str
+
+    def payload(self, store_root: str, loader: str, kind_ref: str) -> dict:
+        return {"run_id": self.run_id, "kind": self.kind, "kind_ref": kind_ref, "scene": self.scene,
+                "scene_path": self.scene_path, "scene_hash": self.scene_hash, "sensor": self.sensor,
+                "light": self.light, "width": self.width, "height": self.height, "config": self.config,
+                "truth_key": self.truth_key, "store": store_root, "loader": loader}
+
+
+def run_id(kind: str, scene_path: str, scene_hash: str, sensor: int, light, width: int, height: int,
+           config: dict) -> str:
+    """Deterministic id of a run from its parameters: the scene's file name and
+    content hash (not its folder, so the id does not depend on the working
+    directory), view, light, film size and the full configuration."""
+    blob = json.dumps({"kind": kind, "scene": os.path.basename(scene_path), "scene_hash": scene_hash,
+                       "sensor": sensor, "light": light, "width": width, "height": height, "config": config},
+                      sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+@dataclass
+class Plan:
+    sweep: Sweep
+    runs: list[Run]
+    scenes: dict  # absolute path -> Scene
+    load_seconds: float = 0.0
+
+
+def plan_sweep(sweep: Sweep, *, loader: str = DEFAULT_LOADER) -> Plan:
+    """Load each scene once and list every run (bad sensor/light indices are InputErrors)."""
+    from shadowcheck.compare import select
+
+    load = _resolve(loader)
+    kinds = available_kinds()
+    t0 = time.perf_counter()
+    scenes, runs, seen = {}, [], set()
+    for entry in sweep.scenes:
+        if entry.path not in scenes:
+            scenes[entry.path] = load(entry.path, name=entry.label)
+        scene = scenes[entry.path]
+        sensors = entry.sensors if entry.sensors is not None else tuple(range(len(scene.views)))
+        for kind_name, configs in sweep.configs.items():
+            kind = kinds[kind_name]
+            if kind.uses_light:
+                if entry.lights is None:
+                    if not scene.lights:
+                        select(scene, 0, 0, None, None)  # the one-line "no light" error
+                    lights = tuple(range(len(scene.lights)))
+                else:
+                    lights = entry.lights
+            else:
+                lights = (None,)
+            for sensor in sensors:
+                for li in lights:
+                    view, light = select(scene, sensor, li, sweep.width, sweep.height)
+                    for cfg in configs:
+                        key = kind.truth_key(scene, view, light, cfg)
+                        rid = run_id(kind_name, entry.path, scene.content_hash, sensor, li, view.width, view.height, cfg)
+                        if rid in seen:
+                            continue
+                        seen.add(rid)
+                        runs.append(Run(rid, kind_name, entry.label, entry.path, scene.content_hash, sensor, li,
+                                        view.width, view.height, cfg, key))
+    return Plan(sweep, runs, scenes, time.perf_counter() - t0)
+
+
+# ----------------------------------------------------------------------------- worker side
+
+_local = threading.local()
+
+
+def _state():
+    if not hasattr(_local, "scenes"):
+        _local.scenes = {}
+        _local.gl = None
+        _local.stack = None
+        _local.warmed = set()
+    return _local
+
+
+def _worker_scene(payload):
+    st = _state()
+    key = (payload["scene_path"], payload["scene"], payload["loader"])
+    scene = st.scenes.get(key)
+    if scene is None:
+        scene = _resolve(payload["loader"])(payload["scene_path"], name=payload["scene"])
+        st.scenes[key] = scene
+    if scene.content_hash != payload["scene_hash"]:
+        raise RuntimeError(f"{payload['scene']}: the scene changed while the sweep ran (content hash differs)")
+    return scene
+
+
+def prime_worker_scenes(plan: "Plan", loader: str = DEFAULT_LOADER) -> None:
+    """Give this thread's worker cache the scenes the driver loaded (inline runs)."""
+    st = _state()
+    for entry in plan.sweep.scenes:
+        scene = plan.scenes.get(entry.path)
+        if scene is not None:
+            st.scenes[(entry.path, entry.label, loader)] = scene
+
+
+def _worker_gl():
+    """This thread's GL context (one per worker process/thread, made on first use)."""
+    st = _state()
+    if st.gl is None:
+        from shadowcheck.raster.context import gl_context
+
+        stack = contextlib.ExitStack()
+        st.gl = stack.enter_context(gl_context())
+        st.stack = stack
+    return st.gl
+
+
+def release_worker_state() -> None:
+    """Release this thread's GL context and scene cache (the inline executor's close)."""
+    st = _state()
+    if st.stack is not None:
+        st.stack.close()
+    st.gl = st.stack = None
+    st.scenes.clear()
+    st.warmed.clear()
+
+
+def _select(payload):
+    from shadowcheck.compare import select
+
+    scene = _worker_scene(payload)
+    view, light = select(scene, payload["sensor"], payload["light"], payload["width"], payload["height"])
+    return scene, view, light
+
+
+def truth_task(payload: dict) -> dict:
+    """Compute (or find) the truth entry of one run in the store."""
+    from shadowcheck.reference import ReferenceStore
+
+    kind = _resolve(payload["kind_ref"])
+    scene, view, light = _select(payload)
+    info = kind.truth(scene, view, light, payload["config"], ReferenceStore(payload["store"]))
+    if info.key != payload["truth_key"]:
+        raise RuntimeError(f"truth key mismatch ({info.key} != {payload['truth_key']})")
+    return {"key": info.key, "cached": info.cached, "seconds": info.seconds, "warning": info.warning}
+
+
+def run_task(payload: dict) -> dict:
+    """One run: its record (compare.result_record) and output files, computed on a worker."""
+    from shadowcheck.reference import ReferenceStore
+
+    kind = _resolve(payload["kind_ref"])
+    scene, view, light = _select(payload)
+    gl = _worker_gl() if getattr(kind, "needs_gl", True) else None
+    warm_key = kind.warmup_key(payload) if hasattr(kind, "warmup_key") else None
+    st = _state()
+    if warm_key is not None and (payload["kind"], warm_key) not in st.warmed:
+        kind.warmup(scene, view, light, payload["config"], gl)
+        st.warmed.add((payload["kind"], warm_key))
+    record, files, warning = kind.run(scene, payload["sensor"], view, light, payload["config"],
+                                      ReferenceStore(payload["store"]), gl)
+    return {"record": record, "files": files, "warning": warning}
+
+
+# ----------------------------------------------------------------------------- driver
+
+
+def entry_present(store, key: str) -> bool:
+    """Whether the store holds a complete, intact entry for `key` (sha256 checked)."""
+    from shadowcheck.reference import _sha256
+
+    npz, meta = store.paths(key)
+    try:
+        return npz.exists() and json.loads(meta.read_text()).get("npz_sha256") == _sha256(npz)
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+@dataclass
+class SweepReport:
+    planned: int = 0
+    skipped: int = 0  # already in the results folder
+    done: int = 0
+    failed: list = field(default_factory=list)  # (run_id, one-line error)
+    truth_needed: int = 0
+    truth_rendered: int = 0
+    truth_from_store: int = 0
+    truth_failed: int = 0
+    truth_seconds: float = 0.0
+    run_seconds: float = 0.0
+    executor: str = ""
+    rows: list = field(default_factory=list)  # this sweep's rows (with pareto marks)
+    warnings: list = field(default_factory=list)
+
+    @property
+    def truth_line(self) -> str:
+        line = f"truth: {self.truth_rendered} rendered, {self.truth_from_store} from the reference store"
+        if self.truth_rendered:
+            line += f" ({self.truth_seconds:.1f} s)"
+        if self.truth_failed:
+            line += f", {self.truth_failed} failed"
+        return line
+
+    @property
+    def runs_line(self) -> str:
+        rate = f", {self.done / self.run_seconds:.2f} configs/s" if self.done and self.run_seconds > 0 else ""
+        return (f"runs: {self.done} done in {self.run_seconds:.1f} s{rate}, {self.skipped} already in the results folder, "
+                f"{len(self.failed)} failed")
+
+
+class _Progress:
+    """rich.progress with rate and ETA on a terminal; silent otherwise."""
+
+    def __init__(self, console):
+        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn,
+                                   TimeElapsedColumn, TimeRemainingColumn)
+        from rich.text import Text
+
+        class Rate(ProgressColumn):
+            def render(self, task):
+                return Text(f"{task.speed:.2f}/s" if task.speed else "  -/s")
+
+        self.progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), Rate(),
+                                 TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                                 console=console, disable=not console.is_terminal, transient=False)
+
+    def __enter__(self):
+        self.progress.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.progress.stop()
+        return False
+
+    def task(self, description: str, total: int):
+        return self.progress.add_task(description, total=total)
+
+    def advance(self, task):
+        self.progress.advance(task)
+
+
+def _console(console):
+    if console is None:
+        from rich.console import Console
+
+        console = Console()
+    return console
+
+
+def build_truths(runs: list[Run], store, executor, *, loader: str = DEFAULT_LOADER, console=None,
+                 report: SweepReport | None = None) -> tuple[SweepReport, dict]:
+    """Phase 1: every distinct truth entry `runs` need, rendered once unless the
+    store has it. Returns (report, {truth key that failed: one-line error})."""
+    console = _console(console)
+    report = report or SweepReport()
+    kinds = available_kinds()
+    first = {}
+    for r in runs:
+        first.setdefault(r.truth_key, r)
+    report.truth_needed = len(first)
+    missing = [r for k, r in first.items() if not entry_present(store, k)]
+    report.truth_from_store = len(first) - len(missing)
+    failed_keys = {}
+    if missing:
+        payloads = [r.payload(str(store.root), loader, kinds[r.kind].ref) for r in missing]
+        t0 = time.perf_counter()
+        with _Progress(console) as progress:
+            task = progress.task("truth", len(payloads))
+            for out in executor.map_unordered(truth_task, payloads):
+                r = missing[out.index]
+                if out.error:
+                    failed_keys[r.truth_key] = out.error
+                    report.truth_failed += 1
+                    console.print(f"[red]truth for {r.scene} sensor {r.sensor} light {r.light} failed:[/] {out.error}",
+                                  highlight=False)
+                else:
+                    if out.value["warning"]:
+                        report.warnings.append(out.value["warning"])
+                    if out.value["cached"]:  # another process stored it meanwhile
+                        report.truth_from_store += 1
+                    else:
+                        report.truth_rendered += 1
+                progress.advance(task)
+        report.truth_seconds = time.perf_counter() - t0
+    return report, failed_keys
+
+
+def run_sweep(sweep, out_dir, *, workers: int | None = None, scheduler: str | None = None, reference=None,
+              console=None, loader: str = DEFAULT_LOADER, executor=None, show_table: bool = True) -> SweepReport:
+    """Run a sweep into the results folder `out_dir` (resuming it); see the module docstring."""
+    from shadowcheck import pareto
+    from shadowcheck.executors import InlineExecutor, check_executor_args, make_executor
+    from shadowcheck.reference import ReferenceStore
+    from shadowcheck.results import ResultsFolder
+
+    console = _console(console)
+    if executor is None:
+        check_executor_args(workers, scheduler)
+    if not isinstance(sweep, Sweep):
+        sweep = load_sweep(sweep)
+    results = ResultsFolder(out_dir)
+    report = SweepReport()
+    with results.lock():
+        if results.repair():
+            console.print(f"{results.rows_path}: dropped a torn last line (an interrupted write)", highlight=False)
+        plan = plan_sweep(sweep, loader=loader)
+        done = results.completed()
+        pending = [r for r in plan.runs if r.run_id not in done]
+        report.planned, report.skipped = len(plan.runs), len(plan.runs) - len(pending)
+        store = ReferenceStore(reference)
+        kinds = available_kinds()
+        own_executor = executor is None
+        console.print(f"sweep {sweep.path}: {len(plan.runs)} runs, {report.skipped} already in {out_dir}, "
+                      f"{len(pending)} to run", highlight=False)
+        try:
+            if pending:
+                executor = executor or make_executor(workers, scheduler)
+                report.executor = executor.name
+                if isinstance(executor, InlineExecutor):
+                    prime_worker_scenes(plan, loader)
+                _, failed_keys = build_truths(pending, store, executor, loader=loader, console=console, report=report)
+                for r in pending:
+                    if r.truth_key in failed_keys:
+                        report.failed.append((r.run_id, f"its truth failed: {failed_keys[r.truth_key]}"))
+                todo = [r for r in pending if r.truth_key not in failed_keys]
+                payloads = [r.payload(str(store.root), loader, kinds[r.kind].ref) for r in todo]
+                t0 = time.perf_counter()
+                with _Progress(console) as progress:
+                    task = progress.task("runs", len(payloads))
+                    for out in executor.map_unordered(run_task, payloads):
+                        r = todo[out.index]
+                        if out.error:
+                            report.failed.append((r.run_id, out.error))
+                            _log_failure(results.path, r, out)
+                            console.print(f"[red]run {r.run_id} failed:[/] {out.error}", highlight=False)
+                        else:
+                            _write_row(results, r, kinds[r.kind], out.value)
+                            if out.value.get("warning"):
+                                report.warnings.append(out.value["warning"])
+                            report.done += 1
+                        progress.advance(task)
+                report.run_seconds = time.perf_counter() - t0
+        finally:
+            if own_executor and executor is not None:
+                executor.close()
+            rows = results.rows()
+            pareto.mark(rows)
+            results.rewrite(rows)
+        ids = {r.run_id for r in plan.runs}
+        report.rows = [r for r in rows if r["run_id"] in ids]
+        others = len(rows) - len(report.rows)
+    for w in dict.fromkeys(report.warnings):
+        console.print(f"warning: {w}", highlight=False)
+    console.print(report.truth_line, highlight=False)
+    console.print(report.runs_line + (f"; ran on {report.executor}" if report.executor else ""), highlight=False)
+    if others:
+        console.print(f"note: {out_dir} also holds {others} rows that are not part of this sweep", highlight=False)
+    if show_table and report.rows:
+        pareto.print_summary(report.rows, console)
+    console.print(f"wrote {results.rows_path} and {results.csv_path}", highlight=False)
+    return report
+
+
+def _write_row(results, run: Run, kind: RunKind, value: dict) -> None:
+    """The run's files first, then its row: a row in results.jsonl always has its files."""
+    results.write_run_files(run.run_id, value["files"])
+    row = {"run_id": run.run_id, "kind": run.kind, **value["record"], "command": kind.command(run), "pareto": None}
+    results.append(row)
+
+
+def _log_failure(folder: Path, run: Run, out) -> None:
+    with open(folder / "errors.log", "a") as f:
+        f.write(f"--- {time.strftime('%Y-%m-%dT%H:%M:%S')} run {run.run_id} ({run.scene} sensor {run.sensor} "
+                f"light {run.light} {json.dumps(run.config, sort_keys=True)})\n{out.detail or out.error}\n")
+
+
