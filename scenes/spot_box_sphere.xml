@@ -18,10 +18,10 @@
 
     <emitter type="spot" id="spot">
         <transform name="to_world">
-            <lookat origin="-1.5, 6, 2" target="0, 0, 0" up="0, 0, 1"/>
+            <lookat origin="-3.5, 5, 2.5" target="0, 0, 0" up="0, 0, 1"/>
         </transform>
-        <float name="cutoff_angle" value="40"/>
-        <float name="beam_width" value="35"/>
+        <float name="cutoff_angle" value="32"/>
+        <float name="beam_width" value="28"/>
         <rgb name="intensity" value="60"/>
     </emitter>
 
