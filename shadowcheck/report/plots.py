@@ -130,8 +130,11 @@ def bias_chart(spec: dict, out_dir: Path) -> dict:
     pos = [x for x in xs_all if x > 0]
     if pos and min(xs_all) >= 0 and max(pos) / min(pos) > 50:
         ax.set_xscale("symlog", linthresh=min(pos))
+    ys = [y for s in spec["series"] for y in s["acne_pct"] + s["peter_pct"] if _finite(y) and y > 0]
+    if ys and max(ys) / min(ys) > 30:  # acne dwarfs peter-panning: a log scale shows both (0 stays 0)
+        ax.set_yscale("symlog", linthresh=max(min(ys), 1e-3), linscale=0.5)
     ax.set_xlabel(f"{spec['knob']} [{spec['unit']}]")
-    ax.set_ylabel("pixels [% of evaluated]")
+    ax.set_ylabel("pixels [% of evaluated]" + (" (log above the smallest)" if ax.get_yscale() == "symlog" else ""))
     ax.set_title(_wrap(spec["title"]), fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)

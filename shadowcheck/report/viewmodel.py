@@ -584,46 +584,74 @@ def _resolution_spec(gid: str, first: dict, members: list[dict]) -> dict | None:
 
 
 def _bias_specs(gid: str, first: dict, members: list[dict]) -> list[dict]:
-    """Acne and peter-panning vs each bias knob that varies: per method, the slice
-    (all other options fixed) with the most distinct values of that knob."""
-    specs = []
+    """Acne and peter-panning vs each bias knob that varies, per method.
+
+    A curve is a slice of runs whose other options are fixed; bias knobs that the
+    sweep moved together with this one (one value of theirs per value of this
+    one, e.g. bias_slope = bias_constant) may co-vary and are named on the chart.
+    Per method the slice with the most distinct knob values (then the highest
+    resolution) is drawn. A knob that only ever moves with an earlier one gets no
+    chart of its own."""
+    specs, charted = [], set()
+    non_bias: dict[tuple, list[dict]] = defaultdict(list)
+    for r in members:
+        cfg = r.get("config") or {}
+        non_bias[tuple(sorted((k, repr(v)) for k, v in cfg.items() if k not in BIAS_KNOBS))].append(r)
     for knob, unit in BIAS_KNOBS.items():
-        slices: dict[tuple, list[dict]] = defaultdict(list)
-        for r in members:
-            cfg = r.get("config") or {}
-            if knob not in cfg:
-                continue
-            rest = tuple(sorted((k, repr(v)) for k, v in cfg.items() if k != knob))
-            slices[rest].append(r)
         by_method: dict[str, tuple] = {}
-        for rest, rs in slices.items():
-            xs = {num(r["config"][knob]) for r in rs}
-            if len(xs) < 2:
+        for rest, rows in non_bias.items():
+            rows = [r for r in rows if knob in r["config"]]
+            if len({num(r["config"][knob]) for r in rows}) < 2:
                 continue
-            method = rs[0]["config"].get("method", "?")
-            res = num(rs[0]["config"].get("resolution"))
-            score = (len(xs), res)
-            if method not in by_method or score > by_method[method][0]:
-                by_method[method] = (score, rest, rs)
+            others = [k for k in BIAS_KNOBS if k != knob and all(k in r["config"] for r in rows)]
+            dependent = []
+            for k in others:
+                mapping: dict[float, set] = defaultdict(set)
+                for r in rows:
+                    mapping[num(r["config"][knob])].add(num(r["config"][k]))
+                if all(len(v) == 1 for v in mapping.values()) and len({next(iter(v)) for v in mapping.values()}) > 1:
+                    dependent.append(k)
+            if any(k in charted for k in dependent):
+                continue  # this knob only moves together with one already drawn
+            independent = [k for k in others if k not in dependent]
+            subs: dict[tuple, list[dict]] = defaultdict(list)
+            for r in rows:
+                subs[tuple(num(r["config"][k]) for k in independent)].append(r)
+            for sub_key, rs in subs.items():
+                xs = {num(r["config"][knob]) for r in rs}
+                if len(xs) < 2 or len(xs) != len(rs):
+                    continue
+                method = rs[0]["config"].get("method", "?")
+                score = (len(xs), num(rs[0]["config"].get("resolution")))
+                if method not in by_method or score > by_method[method][0]:
+                    fixed = [f"{k}={v}" for k, v in rest if k in ("resolution", "filter", "pcf_size", "cascades")]
+                    fixed += [f"{k}={fmt(v)}" for k, v in zip(independent, sub_key)]
+                    by_method[method] = (score, rs, fixed, dependent)
         if not by_method:
             continue
-        series = []
-        for method, (_, rest, rs) in sorted(by_method.items()):
+        charted.add(knob)
+        series, moved = [], set()
+        for method, (_, rs, fixed, dependent) in sorted(by_method.items()):
             rs = sorted(rs, key=lambda r: num(r["config"][knob]))
-            fixed = ", ".join(f"{k}={v}" for k, v in rest if k in ("resolution", "bias_constant", "bias_slope",
-                                                                     "bias_world", "bias_normal", "filter") and k != knob)
+            moved.update(dependent)
+
+            def pct(r, key):
+                return 100.0 * num(r["metrics"].get(key)) / max(num(r["metrics"].get("evaluated_pixels")), 1.0)
+
             series.append({
                 "method": method,
-                "fixed": fixed,
+                "fixed": ", ".join(fixed),
                 "x": [num(r["config"][knob]) for r in rs],
-                "acne_pct": [100.0 * num(r["metrics"].get("acne")) / max(num(r["metrics"].get("evaluated_pixels")), 1.0)
-                             for r in rs],
-                "peter_pct": [100.0 * num(r["metrics"].get("peter_panning")) / max(num(r["metrics"].get("evaluated_pixels")), 1.0)
-                              for r in rs],
+                "acne_pct": [pct(r, "acne") for r in rs],
+                "peter_pct": [pct(r, "peter_panning") for r in rs],
             })
         specs.append({
             "kind": "bias", "stem": f"{gid}-{knob.replace('_', '-')}", "knob": knob, "unit": unit,
-            "title": f"Acne vs peter-panning over {knob}: {group_title(first)}", "series": series,
+            "covarying": sorted(moved),
+            "title": f"Acne vs peter-panning over {knob}"
+                     + (f" (moved together with {', '.join(sorted(moved))})" if moved else "")
+                     + f": {group_title(first)}",
+            "series": series,
         })
     return specs
 
