@@ -90,12 +90,16 @@ def crease_truth():
 # --------------------------------------------------------------------------- basic behaviour
 GRAZING_VIEW = mitsuba_view((0.0, 1.5, 3.0), (0.0, 0.0, 0.0))  # far floor seen at ~10 degrees
 STEEP_VIEW = mitsuba_view((0.0, 3.0, 2.0), (0.0, 0.0, -0.5))
+# Orthographic, with the film scale in to_world as the loader makes it (film spans +-3 units).
+_ortho = mitsuba_view((0.0, 3.0, 3.0), (0.0, 0.0, 0.0), kind="orthographic")
+ORTHO_VIEW = View(name="ortho", kind="orthographic", to_world=_ortho.to_world @ np.diag([3.0, 3.0, 1.0, 1.0]),
+                  width=96, height=72, near=0.05, far=50.0)
 
 
 @pytest.mark.parametrize("blur", [0, 2])
 def test_gtao_open_plane_is_unoccluded_at_any_angle(gl, blur):
     with SSAORenderer(gl) as ssao:
-        for view in (GRAZING_VIEW, STEEP_VIEW):
+        for view in (GRAZING_VIEW, STEEP_VIEW, ORTHO_VIEW):
             gb = raster_gbuffer(gl, scene_of(FLOOR, view=view), view)
             assert gb.covered.mean() > 0.5
             r = ssao.render(gb, view, SSAOConfig(method="gtao", radius=0.5, samples=16, blur=blur))
@@ -143,15 +147,28 @@ def test_creases_are_darker_for_every_method(gl, crease_truth):
             assert np.nanmean(r.ao[open_]) - np.nanmean(r.ao[near]) >= CREASE_CONTRAST, method
 
 
-def test_gtao_converges_to_truth_on_a_height_field(gl, crease_truth):
+_ortho_crease = mitsuba_view((1.2, 1.6, 2.2), (0.0, 0.2, -1.0), kind="orthographic")
+ORTHO_CREASE_VIEW = View(name="ortho", kind="orthographic", width=96, height=72, near=0.05, far=50.0,
+                         to_world=_ortho_crease.to_world @ np.diag([1.6, 1.6, 1.0, 1.0]))
+
+
+@pytest.mark.parametrize("kind", ["perspective", "orthographic"])
+def test_gtao_converges_to_truth_on_a_height_field(gl, crease_truth, kind):
     """Floor + wall is a height field seen from the camera: with many taps GTAO's horizon
     integral is the cosine-weighted AO, so it must approach the truth (edges aside)."""
     scene, truth_gb, truth = crease_truth
-    gb = raster_gbuffer(gl, scene, CREASE_VIEW)
+    view = CREASE_VIEW
+    if kind == "orthographic":
+        view = ORTHO_CREASE_VIEW
+        with TruthScene(scene) as ts:
+            truth_gb = ts.gbuffer(view)
+            truth = trace_ao(ts, truth_gb, radius=0.5, samples=256, seed=0)
+    gb = raster_gbuffer(gl, scene, view)
+    assert (truth.ao < 0.75).sum() > 100
     with SSAORenderer(gl) as ssao:
         rmse = []
         for samples in (8, 64, 256):
-            r = ssao.render(gb, CREASE_VIEW, SSAOConfig(method="gtao", radius=0.5, samples=samples, blur=2))
+            r = ssao.render(gb, view, SSAOConfig(method="gtao", radius=0.5, samples=samples, blur=2))
             m, _ = ao_metrics(truth.ao, r.ao, truth_gb, raster_gb=gb)
             rmse.append(m["rmse_interior"])
     assert rmse[-1] <= GTAO_HEIGHT_FIELD_RMSE, rmse

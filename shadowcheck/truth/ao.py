@@ -219,7 +219,8 @@ def trace_ao(
     -------
     AOTruth
         ao (H, W) float32 in [0, 1] and stderr (H, W) float32 (std of the K
-        replicate means / sqrt(K)); both nan on background pixels.
+        replicate means / sqrt(K)); both nan on background pixels (and on pixels
+        without a unit normal).
     """
     if not (radius > 0 and math.isfinite(radius)):
         raise ValueError(f"radius {radius}: must be a finite number > 0")
@@ -242,7 +243,8 @@ def trace_ao(
     h, w = gb.shape
     ao = np.full((h, w), np.nan, np.float32)
     stderr = np.full((h, w), np.nan, np.float32)
-    covered = gb.covered & np.all(np.isfinite(gb.position), axis=-1)
+    normal_ok = np.linalg.norm(np.nan_to_num(gb.normal.astype(np.float64)), axis=-1) > 0.5  # unit normals
+    covered = gb.covered & np.all(np.isfinite(gb.position), axis=-1) & normal_ok
     pix = np.flatnonzero(covered.ravel())
     if pix.size == 0:
         return AOTruth(ao=ao, stderr=stderr, radius=float(radius), samples=int(samples), seed=int(seed))
