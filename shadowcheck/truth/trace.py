@@ -16,7 +16,13 @@ Known limitation: Mitsuba 3.9 builds its Embree scene with RTC_SCENE_FLAG_NONE
 (not Embree's robust mode) and does not let us change that, so on the CPU a
 ray that passes exactly through a shared edge or vertex can slip through a
 mesh (seen: ~1 primary ray in 2e4 on a tessellated sphere, which then reports
-the far side). OptiX (cuda variants) intersects triangles watertightly.
+the far side). OptiX (cuda variants) intersects triangles watertightly. On the
+CPU `gbuffer` and `light` repair such leaks (see `_repair_leaks`): every pixel
+whose answer disagrees with a neighbour's (a depth jump, a lit/shadowed change)
+is traced again along a parallel ray moved by `LEAK_NUDGE_REL * scale`, and the
+nearer hit wins. A leak needs the ray to pass within a few ulps of an edge, so
+the moved ray does not leak again; a correct pixel's moved ray sees the same
+surface, except within the nudge distance of a true silhouette or shadow edge.
 """
 
 from __future__ import annotations
@@ -44,6 +50,16 @@ from shadowcheck.scene import Light, Scene, View
 # over the worst case and still hides only occluders closer than 1e-5 * scale
 # (0.3 mm in a 30 m scene; Mitsuba's spawn_ray offset is ~1e-3 at |p| = 10).
 SHADOW_RAY_OFFSET_REL = 1e-5
+
+# Leak repair: distance between a suspect ray and its re-traced twin, relative to
+# the scene scale (16 ulps of float32 coordinates of the scene's size; far below
+# a pixel footprint, far above Embree's non-watertight band at edges).
+LEAK_NUDGE_REL = 1e-6
+# A pixel is a primary-ray suspect when its depth exceeds a neighbour's by this ratio.
+LEAK_DEPTH_JUMP = 1e-3
+# The original ray counts as passing through the twin's triangle when its
+# barycentrics are no further than this outside [0, 1] (it crosses an edge).
+LEAK_BARY_TOL = 1e-5
 
 # Rays per Dr.Jit wavefront: bounds the memory of one kernel launch (about
 # 100 bytes per ray) while keeping whole images (up to 4096 x 4096) in one go.
@@ -240,6 +256,52 @@ class TruthScene:
         (which must point to the side the rays leave towards). float64 (..., 3)."""
         return np.asarray(positions, np.float64) + self.epsilon * np.asarray(normals, np.float64)
 
+    def _nudged(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """Origins moved by LEAK_NUDGE_REL * scale perpendicular to their rays."""
+        d = np.asarray(directions, np.float64)
+        helper = np.where(np.abs(d[:, :1]) < 0.6, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        side = np.cross(d, helper) + 0.5 * np.cross(d, np.cross(d, helper))  # diagonal to any axis-aligned edge
+        side /= np.linalg.norm(side, axis=-1, keepdims=True)
+        return np.asarray(origins, np.float64) + LEAK_NUDGE_REL * self.scale * side
+
+    def _repair_leaks(self, o, d, maxt, hits: RayHits, suspect: np.ndarray) -> RayHits:
+        """Re-trace suspect rays along nudged parallel rays. Where the twin finds a
+        nearer triangle, intersect the *original* ray with that triangle exactly
+        (float64) and keep it if the original ray passes through it (on its edge,
+        within LEAK_BARY_TOL): the leak is mended with the original ray's own hit,
+        and a grazing or silhouette twin that merely sees something else is ignored."""
+        idx = np.flatnonzero(suspect)
+        if idx.size == 0:
+            return hits
+        maxt = np.broadcast_to(np.asarray(maxt, np.float64), (len(o),))
+        again = self.intersect(self._nudged(o[idx], d[idx]), d[idx], maxt[idx])
+        cand = idx[again.hit & (again.t < hits.t[idx])]
+        prim2 = again.prim[again.hit & (again.t < hits.t[idx])]
+        if cand.size == 0:
+            return hits
+        tri = self.triangles[prim2].astype(np.float64)
+        oo, dd = np.asarray(o, np.float64)[cand], np.asarray(d, np.float64)[cand]
+        e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        nrm = np.cross(e1, e2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_new = np.einsum("ij,ij->i", nrm, tri[:, 0] - oo) / np.einsum("ij,ij->i", nrm, dd)
+            q = oo + t_new[:, None] * dd - tri[:, 0]
+            # barycentrics of q in the triangle (least squares on the two edges)
+            g11, g12, g22 = (np.einsum("ij,ij->i", a, b) for a, b in ((e1, e1), (e1, e2), (e2, e2)))
+            r1, r2 = np.einsum("ij,ij->i", q, e1), np.einsum("ij,ij->i", q, e2)
+            den = g11 * g22 - g12 * g12
+            b1 = (g22 * r1 - g12 * r2) / den
+            b2 = (g11 * r2 - g12 * r1) / den
+        inside = (b1 >= -LEAK_BARY_TOL) & (b2 >= -LEAK_BARY_TOL) & (b1 + b2 <= 1.0 + LEAK_BARY_TOL)
+        nearer = np.isfinite(t_new) & (t_new > 0) & (t_new < hits.t[cand] * (1.0 - LEAK_DEPTH_JUMP))
+        ok = inside & nearer
+        sel = cand[ok]
+        t, prim, uv = hits.t.copy(), hits.prim.copy(), hits.uv.copy()
+        t[sel] = t_new[ok]
+        prim[sel] = prim2[ok]
+        uv[sel] = np.stack([np.clip(b1[ok], 0.0, 1.0), np.clip(b2[ok], 0.0, 1.0)], -1)
+        return RayHits(t, prim, uv)
+
     # -- truth
 
     def ao(self, gbuffer: GBuffer, *, radius: float, samples: int, seed: int = 0, **options) -> AOTruth:
@@ -254,7 +316,10 @@ class TruthScene:
         origins, dirs, t_min, t_max = camera.primary_rays(view)
         o = (origins + dirs * t_min[..., None]).reshape(-1, 3)
         d = dirs.reshape(-1, 3)
-        hits = self.intersect(o, d, (t_max - t_min).reshape(-1), coherent=True)
+        maxt = (t_max - t_min).reshape(-1)
+        hits = self.intersect(o, d, maxt, coherent=True)
+        t_img = hits.t.reshape(h, w).astype(np.float64)
+        hits = self._repair_leaks(o, d, maxt, hits, _exceeds_a_neighbour(t_img, LEAK_DEPTH_JUMP).reshape(-1))
         hit = hits.hit
         pos = self.hit_points(hits)
         normal = np.zeros((len(d), 3))
@@ -310,6 +375,13 @@ class TruthScene:
                 d = d / length[:, None]
                 maxt = np.maximum(length - self.epsilon, 0.0)
             hits = self.intersect(o, d, maxt)
+            # Leak repair on pixels whose lit/shadowed answer differs from a neighbour's.
+            blocked_img = np.zeros(shape, bool)
+            traced_img = np.zeros(shape, bool)
+            traced_img[np.flatnonzero(cov.reshape(-1))[trace] // shape[1], np.flatnonzero(cov.reshape(-1))[trace] % shape[1]] = True
+            blocked_img[traced_img] = hits.hit
+            suspect_img = traced_img & _differs_from_a_neighbour(blocked_img, traced_img)
+            hits = self._repair_leaks(o, d, maxt, hits, suspect_img[traced_img])
             blocked = hits.hit
             dist = np.full(len(o), np.inf)
             dist[blocked] = np.linalg.norm(
@@ -322,6 +394,25 @@ class TruthScene:
             occ[cov] = occ_sub.astype(np.float32)
         state[cov] = sub
         return LightTruth(state=state, occluder_distance=occ)
+
+
+def _neighbours(img: np.ndarray, fill):
+    """The 8 neighbours of every pixel, edge pixels padded with `fill`: (8, H, W)."""
+    pad = np.pad(img, 1, constant_values=fill)
+    h, w = img.shape
+    return np.stack([pad[1 + dy:1 + dy + h, 1 + dx:1 + dx + w] for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx])
+
+
+def _exceeds_a_neighbour(t: np.ndarray, ratio: float) -> np.ndarray:
+    """Pixels whose ray parameter is larger (or missing) by `ratio` than some neighbour's."""
+    nb = _neighbours(t, np.inf)
+    return np.any(t[None] > nb * (1.0 + ratio), axis=0)
+
+
+def _differs_from_a_neighbour(flag: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    nb = _neighbours(flag, False)
+    nb_valid = _neighbours(valid, False)
+    return np.any(nb_valid & (nb != flag[None]), axis=0)
 
 
 def compute_truth(scene: Scene, view: View | int, light_indices=None) -> Truth:
