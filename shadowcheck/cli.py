@@ -177,5 +177,19 @@ def compare(scene, sensor, width, height, no_cache, reference_dir, light_index, 
         data = cmp.dumps(record).encode()
         write_atomic(json_path, lambda f: f.write(data))
     if out_dir:
+        from shadowcheck.report import render_run_page
+
         written = cmp.write_outputs(out_dir, light, truth_gb, truth_light, raster, pixel_images, record)
-        click.echo(f"wrote {len(written)} files to {out_dir}")
+        page = render_run_page(out_dir, record)
+        click.echo(f"wrote {len(written) + 1} files to {out_dir} (open {page})")
+
+
+def _register_commands() -> None:
+    """Commands that live in their own modules (ao, sweep, reference, report, check)."""
+    from shadowcheck import cli_ao, cli_report, cli_sweep
+
+    for module in (cli_ao, cli_sweep, cli_report):
+        module.register(main)
+
+
+_register_commands()
