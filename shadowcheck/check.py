@@ -48,7 +48,15 @@ SHADOW_METRICS = (
     "truth_lit_pixels", "truth_shadowed_pixels", "excluded_shape_mismatch",
 )
 RECORD_PATHS = ("alignment.mismatched_pixels", "alignment.mismatch_fraction", "timing.raster_s", "timing.truth_s")
-KNOWN_METRICS = SHADOW_METRICS + RECORD_PATHS
+# kind = "ao": the keys of metrics.ao.ao_metrics (pinned by a test) and paths into the AO record.
+AO_METRICS = (
+    "evaluated_pixels", "ssim", "rmse", "mean_bias", "mae", "rmse_edges", "rmse_interior", "mean_bias_edges",
+    "mean_bias_interior", "edge_pixels", "interior_pixels", "truth_mean", "raster_mean", "halo_pixels",
+    "depth_jump_rel", "truth_mean_stderr", "truth_noise_rmse",
+)
+AO_RECORD_PATHS = RECORD_PATHS + ("timing.ssao_s", "truth.mean_stderr", "truth.max_stderr")
+KNOWN_METRICS = {"shadow": SHADOW_METRICS + RECORD_PATHS, "ao": AO_METRICS + AO_RECORD_PATHS}
+AO_TRUTH_KEYS = ("truth_samples", "seed")  # AO truth options inside an ao check's config (as in its record)
 
 CHECK_KEYS = ("name", "kind", "scene", "sensor", "light", "width", "height", "config", "thresholds")
 DEFAULT_KEYS = ("kind", "scene", "sensor", "light", "width", "height", "config", "thresholds")
@@ -182,7 +190,7 @@ def _read_toml(path: Path) -> dict:
         raise InputError(f"{path}: unreadable ({exc.strerror or exc})") from None
 
 
-def parse_threshold(text, where: str) -> Threshold:
+def parse_threshold(text, where: str, kind: str = "shadow") -> Threshold:
     if not isinstance(text, str):
         raise InputError(f"{where}: {text!r} is not a string like \"ssim >= 0.97\"")
     m = _THRESHOLD.match(text)
@@ -192,8 +200,9 @@ def parse_threshold(text, where: str) -> Threshold:
             raise InputError(f"{where}: {text!r}: unknown operator {bad_op.group(1)!r} (use one of {' '.join(OPERATORS)})")
         raise InputError(f"{where}: {text!r} is not 'METRIC OP NUMBER' (OP one of {' '.join(OPERATORS)})")
     metric, op, number = m.groups()
-    if metric not in KNOWN_METRICS:
-        raise InputError(f"{where}: unknown metric {metric!r} (known: {', '.join(KNOWN_METRICS)})")
+    known = KNOWN_METRICS[kind]
+    if metric not in known:
+        raise InputError(f"{where}: unknown metric {metric!r} for a {kind} check (known: {', '.join(known)})")
     try:
         bound = float(number)
     except ValueError:
@@ -227,6 +236,29 @@ def _shadow_config(values, where: str) -> dict:
         raise InputError(f"{where}: {exc}") from None
     except TypeError as exc:
         raise InputError(f"{where}: {exc}") from None
+
+
+def _ao_config(values, where: str) -> dict:
+    """SSAO options plus the AO truth's truth_samples / seed, validated; the shape of an AO record's config."""
+    from shadowcheck.config import AOTruthConfig, SSAOConfig
+
+    if not isinstance(values, dict):
+        raise InputError(f"{where}: must be a table of SSAO options, e.g. {{ method = \"gtao\", radius = 0.5 }}")
+    known = {f.name: str(f.type) for f in fields(SSAOConfig)}
+    unknown = sorted(set(values) - set(known) - set(AO_TRUTH_KEYS))
+    if unknown:
+        raise InputError(f"{where}: unknown SSAO option(s): {', '.join(unknown)} "
+                         f"(known: {', '.join(list(known) + list(AO_TRUTH_KEYS))})")
+    ssao_values = {k: (float(v) if known[k].startswith("float") and isinstance(v, int) and not isinstance(v, bool) else v)
+                   for k, v in values.items() if k in known}
+    try:
+        ssao = SSAOConfig(**ssao_values)
+        d = AOTruthConfig()
+        truth = AOTruthConfig(radius=ssao.radius, samples=values.get("truth_samples", d.samples),
+                              seed=values.get("seed", d.seed))
+    except (InputError, TypeError) as exc:
+        raise InputError(f"{where}: {exc}") from None
+    return {**ssao.as_dict(), "truth_samples": truth.samples, "seed": truth.seed}
 
 
 def load_config(path=None, cwd=None) -> CheckConfig:
@@ -266,8 +298,8 @@ def load_config(path=None, cwd=None) -> CheckConfig:
             raise InputError(f"{where}.config: must be a table of shadow-map options, e.g. {{ method = \"uniform\" }}")
         merged_cfg = {**dcfg, **ecfg}
         kind = merged.get("kind", "shadow")
-        if kind != "shadow":
-            raise InputError(f"{where}.kind: {kind!r}: only 'shadow' checks are supported")
+        if kind not in KNOWN_METRICS:
+            raise InputError(f"{where}.kind: {kind!r} is not 'shadow' or 'ao'")
         scene_text = merged.get("scene")
         if not isinstance(scene_text, str) or not scene_text:
             raise InputError(f"{where}.scene: missing (a scene file path, relative to {path.name})")
@@ -280,20 +312,26 @@ def load_config(path=None, cwd=None) -> CheckConfig:
         light = _int(merged.get("light", 0), f"{where}.light")
         width = _int(merged.get("width"), f"{where}.width", minimum=1, optional=True)
         height = _int(merged.get("height"), f"{where}.height", minimum=1, optional=True)
-        config = _shadow_config(merged_cfg, f"{where}.config")
+        if kind == "ao":
+            config = _ao_config(merged_cfg, f"{where}.config")
+        else:
+            config = _shadow_config(merged_cfg, f"{where}.config")
         raw = list(defaults.get("thresholds", [])) if isinstance(defaults.get("thresholds", []), list) else None
         if raw is None:
             raise InputError(f"{file}: {prefix}defaults.thresholds: must be a list of strings")
         own = entry.get("thresholds", [])
         if not isinstance(own, list):
             raise InputError(f"{where}.thresholds: must be a list of strings like [\"ssim >= 0.97\"]")
-        thresholds = [parse_threshold(t, f"{file}: {prefix}defaults.thresholds[{k}]") for k, t in enumerate(raw)]
-        thresholds += [parse_threshold(t, f"{where}.thresholds[{k}]") for k, t in enumerate(own)]
+        thresholds = [parse_threshold(t, f"{file}: {prefix}defaults.thresholds[{k}]", kind) for k, t in enumerate(raw)]
+        thresholds += [parse_threshold(t, f"{where}.thresholds[{k}]", kind) for k, t in enumerate(own)]
         if not thresholds:
             raise InputError(f"{where}.thresholds: no thresholds")
         name = entry.get("name")
         if name is None:
-            name = f"{scene.stem}-s{sensor}-l{light}-{config['method']}-{config['resolution']}"
+            if kind == "ao":
+                name = f"{scene.stem}-s{sensor}-ao-{config['method']}-{config['samples']}"
+            else:
+                name = f"{scene.stem}-s{sensor}-l{light}-{config['method']}-{config['resolution']}"
             n, k = name, 2
             while n in names:
                 n, k = f"{name}-{k}", k + 1
@@ -339,8 +377,8 @@ def evaluate(spec: CheckSpec, record: dict) -> list[Outcome]:
     return out
 
 
-class ShadowRunner:
-    """Runs one check through compare.py: store-cached truth, one shared GL context.
+class Runner:
+    """Runs one check through compare.py (shadow) or ao_run.py (ao): store-cached truth, one shared GL context.
 
     Use as a context manager; call it with a CheckSpec to get (record, outputs)
     where outputs is a callable writing the PNGs of compare.write_outputs."""
@@ -368,7 +406,17 @@ class ShadowRunner:
             self._scenes[key] = load_scene(_display_path(spec.scene))
         return self._scenes[key]
 
+    def _gl(self):
+        if self.gl is None:
+            from shadowcheck.raster.context import gl_context
+
+            self._gl_cm = gl_context()
+            self.gl = self._gl_cm.__enter__()
+        return self.gl
+
     def __call__(self, spec: CheckSpec):
+        if spec.kind == "ao":
+            return self._ao(spec)
         from shadowcheck import compare as cmp
         from shadowcheck.config import ShadowConfig
 
@@ -378,12 +426,7 @@ class ShadowRunner:
         gb, lt, info = cmp.shadow_truth(sc, view, light, store=self.store)
         if not info.cached:
             self.truth_computed += 1
-        if self.gl is None:
-            from shadowcheck.raster.context import gl_context
-
-            self._gl_cm = gl_context()
-            self.gl = self._gl_cm.__enter__()
-        raster = cmp.shadow_raster(sc, view, light, config, self.gl)
+        raster = cmp.shadow_raster(sc, view, light, config, self._gl())
         record, pixel_images = cmp.result_record(sc, spec.sensor, view, light, config, gb, lt, raster, info)
         if info.warning:
             record["warning"] = info.warning
@@ -392,6 +435,33 @@ class ShadowRunner:
             return cmp.write_outputs(out_dir, light, gb, lt, raster, pixel_images, record)
 
         return record, outputs
+
+    def _ao(self, spec: CheckSpec):
+        from shadowcheck import ao_run
+        from shadowcheck.compare import select
+        from shadowcheck.config import AOTruthConfig, SSAOConfig
+
+        sc = self._scene(spec)
+        view, _ = select(sc, spec.sensor, None, spec.width, spec.height)
+        ssao = SSAOConfig(**{k: v for k, v in spec.config.items() if k not in AO_TRUTH_KEYS})
+        truth_cfg = AOTruthConfig(radius=ssao.radius, samples=spec.config["truth_samples"], seed=spec.config["seed"])
+        gb, truth, info = ao_run.ao_truth(sc, view, truth_cfg, store=self.store)
+        if not info.cached:
+            self.truth_computed += 1
+        raster = ao_run.ao_raster(sc, view, ssao, self._gl())
+        record, pixel_images = ao_run.result_record(sc, spec.sensor, view, ssao, truth_cfg, gb, truth, raster, info)
+        if info.warning:
+            record["warning"] = info.warning
+        out = {"truth": truth.ao, "stderr": truth.stderr, "raster": raster.ao, "truth_gb": gb,
+               "raster_gb": raster.gbuffer, "warning": info.warning, **pixel_images}
+
+        def outputs(out_dir):
+            return ao_run.write_outputs(out_dir, record, out)
+
+        return record, outputs
+
+
+ShadowRunner = Runner  # the name of the first version
 
 
 def _display_path(path: Path) -> str:
@@ -407,7 +477,7 @@ def command_for(spec: CheckSpec, record: dict | None, reference: Path | None) ->
 
     from shadowcheck.report.viewmodel import command_for as cmd
 
-    base = {"scene": _display_path(spec.scene), "sensor": spec.sensor, "light": spec.light, "kind": "shadow",
+    base = {"scene": _display_path(spec.scene), "sensor": spec.sensor, "light": spec.light, "kind": spec.kind,
             "config": spec.config}
     if record:
         base.update({"width": record.get("width"), "height": record.get("height")})
@@ -454,7 +524,7 @@ def _write_run(out_dir: Path, spec: CheckSpec, record: dict, outputs) -> None:
     try:
         from shadowcheck.report.render import render_run_page
 
-        render_run_page(run_dir, {**record, "run_id": spec.name, "kind": "shadow"})
+        render_run_page(run_dir, {**record, "run_id": spec.name, "kind": spec.kind})
     except Exception:  # the page is a convenience; the PNGs and result.json are what counts
         pass
 
@@ -474,7 +544,7 @@ def _write_results_index(out_dir: Path, results: list[CheckResult]) -> None:
         if r.record is None:
             continue
         row = dict(r.record)
-        row.update({"run_id": r.spec.name, "kind": "shadow", "command": r.command,
+        row.update({"run_id": r.spec.name, "kind": r.spec.kind, "command": r.command,
                     "check": {"passed": r.passed, "thresholds": [
                         {"threshold": o.threshold.text, "value": o.value, "passed": o.passed, "margin": o.margin}
                         for o in r.outcomes]}})
@@ -647,7 +717,7 @@ def check_main(config=None, junit=None, markdown_path=None, reference=None, out_
         out_dir = Path(tempfile.mkdtemp(prefix="shadowcheck-check-"))
     out_dir = Path(out_dir) if out_dir else None
     if runner is None:
-        with ShadowRunner(store) as own:
+        with Runner(store) as own:
             results = run_checks(cfg, runner=own, out_dir=out_dir, reference=ref_for_commands)
             computed = own.truth_computed
     else:

@@ -105,6 +105,38 @@ def test_good_config_parses_with_defaults_merged(tmp_path):
     assert cfg.reference == tmp_path / "ref"
 
 
+AO = """
+[[check]]
+kind = "ao"
+scene = "@ROOT@/scenes/ao_crease.xml"
+width = 64
+height = 48
+config = { method = "gtao", radius = 0.5, samples = 8, truth_samples = 32 }
+thresholds = ["ssim >= 0.8", "rmse_edges <= 0.2", "truth.mean_stderr <= 0.02"]
+"""
+
+
+def test_ao_check_parses_with_truth_options(tmp_path):
+    cfg = ck.load_config(write(tmp_path, AO))
+    (c,) = cfg.checks
+    assert c.kind == "ao" and c.name == "ao_crease-s0-ao-gtao-8"
+    assert c.config["truth_samples"] == 32 and c.config["seed"] == 0 and c.config["blur"] == 2
+    assert c.config["radius"] == 0.5 and isinstance(c.config["radius"], float)
+
+
+@pytest.mark.parametrize("text, fragment", [
+    (AO.replace('"ssim >= 0.8"', '"acne == 0"'), "unknown metric 'acne' for a ao check"),
+    (AO.replace("samples = 8,", "samples = 8, resolution = 512,"), "unknown SSAO option(s): resolution"),
+    (AO.replace('method = "gtao"', 'method = "hbao"'), "--method hbao"),
+    (AO.replace("truth_samples = 32", "truth_samples = 0"), "--ao-samples 0"),
+    (AO.replace('kind = "ao"', 'kind = "pcss"'), "check[0].kind: 'pcss'"),
+])
+def test_bad_ao_config_is_exit_2(tmp_path, text, fragment):
+    path = write(tmp_path, text)
+    code, out, err = cli(["check", "--config", str(path)])
+    assert code == 2 and fragment in err and err.count("\n") == 1, err
+
+
 def test_pyproject_table_is_used_without_shadowcheck_toml(tmp_path):
     text = GOOD.replace("[defaults]", "[tool.shadowcheck.defaults]").replace("[[check]]", "[[tool.shadowcheck.check]]")
     text = text.replace('reference = "ref"', "")
@@ -232,6 +264,12 @@ def test_metric_names_match_a_real_record():
     metrics, _ = shadow_metrics(gb, LightTruth(state=state, occluder_distance=z + np.inf), raster, light)
     assert set(metrics) == set(ck.SHADOW_METRICS)
 
+    from shadowcheck.metrics.ao import ao_metrics
+
+    ao = np.full((h, w), 0.8, np.float32)
+    metrics, _ = ao_metrics(ao, ao * 0.9, gb, raster_gb=gb, truth_stderr=ao * 0 + 0.01)
+    assert set(metrics) == set(ck.AO_METRICS)
+
 
 # ---------------------------------------------------------------- end to end: the bundled thresholds
 
@@ -274,7 +312,9 @@ def test_bundled_thresholds_pass(bundled_run):
     assert suite.get("failures") == "0" and suite.get("errors") == "0" and int(suite.get("tests")) >= 3
     rows = [json.loads(line) for line in (bundled_run["out"] / "results.jsonl").read_text().splitlines()]
     assert rows and all(r["check"]["passed"] for r in rows)
-    assert all((bundled_run["out"] / "runs" / r["run_id"] / "truth.png").exists() for r in rows)
+    for r in rows:
+        assert (bundled_run["out"] / "runs" / r["run_id"] / ("ao_truth.png" if r["kind"] == "ao" else "truth.png")).exists()
+        assert (bundled_run["out"] / "runs" / r["run_id"] / "index.html").exists()
 
 
 @pytest.mark.slow
@@ -287,25 +327,33 @@ def test_bundled_references_are_used(bundled_run):
 
 @pytest.mark.slow
 def test_tightened_threshold_fails_naming_the_row(bundled_run, tmp_path, monkeypatch):
+    """Bounds just past the measured values (a shadow and an AO check) fail exactly those rows."""
     import tomllib
 
     monkeypatch.delenv("GITHUB_STEP_SUMMARY", raising=False)
     rows = {json.loads(line)["run_id"]: json.loads(line)
             for line in (bundled_run["out"] / "results.jsonl").read_text().splitlines()}
     data = tomllib.loads(BUNDLED.read_text())
-    victim = next(c for c in data["check"] if rows[c["name"]]["metrics"]["misclassified_fraction"] > 0)
-    measured = rows[victim["name"]]["metrics"]["misclassified_fraction"]
-    ssim = rows[victim["name"]]["metrics"]["ssim"]
-    other = next(c for c in data["check"] if c["name"] != victim["name"])
+    defaults = data.get("defaults", {})
+    shadow = [c for c in data["check"] if c.get("kind", "shadow") == "shadow"]
+    ao = [c for c in data["check"] if c.get("kind") == "ao"]
+    victim = next(c for c in shadow if rows[c["name"]]["metrics"]["misclassified_fraction"] > 0)
+    other = next(c for c in shadow if c["name"] != victim["name"])
+    m = rows[victim["name"]]["metrics"]
+    extra = {victim["name"]: [f"misclassified_fraction <= {m['misclassified_fraction'] * 0.5!r}", f"ssim > {m['ssim']!r}"],
+             other["name"]: []}
+    chosen = [victim, other]
+    if ao:
+        chosen.append(ao[0])
+        extra[ao[0]["name"]] = [f"rmse < {rows[ao[0]['name']]['metrics']['rmse']!r}"]
     lines = [f'reference = "{bundled_run["ref"].as_posix()}"']
-    for c, extra in ((victim, [f"misclassified_fraction <= {measured * 0.5!r}", f"ssim > {ssim!r}"]), (other, [])):
+    for c in chosen:
         cfg = ", ".join(f"{k} = {json.dumps(v)}" for k, v in c.get("config", {}).items())
-        thresholds = json.dumps(list(c["thresholds"]) + extra)
-        lines += ["[[check]]", f'name = "{c["name"]}"', f'scene = "{(ROOT / c["scene"]).as_posix()}"',
-                  f"sensor = {c.get('sensor', 0)}", f"light = {c.get('light', 0)}",
-                  f"width = {c.get('width', data.get('defaults', {}).get('width'))}",
-                  f"height = {c.get('height', data.get('defaults', {}).get('height'))}",
-                  f"config = {{ {cfg} }}", f"thresholds = {thresholds}"]
+        lines += ["[[check]]", f'name = "{c["name"]}"', f'kind = "{c.get("kind", "shadow")}"',
+                  f'scene = "{(ROOT / c["scene"]).as_posix()}"', f"sensor = {c.get('sensor', 0)}",
+                  f"light = {c.get('light', 0)}", f"width = {c.get('width', defaults.get('width'))}",
+                  f"height = {c.get('height', defaults.get('height'))}", f"config = {{ {cfg} }}",
+                  f"thresholds = {json.dumps(list(c['thresholds']) + extra[c['name']])}"]
     path = tmp_path / "tight.toml"
     path.write_text("\n".join(lines) + "\n")
     junit = tmp_path / "junit.xml"
@@ -314,6 +362,5 @@ def test_tightened_threshold_fails_naming_the_row(bundled_run, tmp_path, monkeyp
     assert code == 1, out + err
     suite = ET.parse(junit).getroot().find("testsuite")
     failed = {(c.get("classname"), c.get("name")) for c in suite.iter("testcase") if c.find("failure") is not None}
-    assert failed == {(f"shadowcheck.{victim['name']}", f"misclassified_fraction <= {measured * 0.5!r}"),
-                      (f"shadowcheck.{victim['name']}", f"ssim > {ssim!r}")}
-    assert f"failed: {victim['name']}" in out
+    assert failed == {(f"shadowcheck.{name}", t) for name, ts in extra.items() for t in ts}
+    assert f"failed: {victim['name']}" in out and f"failed: {other['name']}" not in out

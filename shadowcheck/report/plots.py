@@ -156,7 +156,9 @@ def ao_chart(spec: dict, out_dir: Path) -> dict:
     a1.set_xticklabels(names)
     a1.set_ylabel("SSIM vs ray-traced AO [1 = identical]")
     a1.set_xlabel("SSAO method")
-    a1.set_ylim(min([0.0] + [r["ssim"] for r in rows if _finite(r["ssim"])]), 1.0)
+    finite = [r["ssim"] for r in rows if _finite(r["ssim"])]
+    lo = max(0.0, math.floor((min(finite) - 0.05) * 10) / 10) if finite else 0.0
+    a1.set_ylim(min(lo, min(finite, default=lo)), 1.0)  # zoomed on the values: SSIM of SSAO sits near 1
     a1.legend(fontsize=7, loc="lower right")
     w = 0.27
     for k, (key, label, hatch) in enumerate((("rmse", "all pixels", ""), ("rmse_edges", "edges", "//"),

@@ -49,6 +49,17 @@ METRIC_UNITS = {
     "mean_bias": "AO (0..1), raster - truth",
     "rmse_edges": "AO (0..1)",
     "rmse_interior": "AO (0..1)",
+    "mae": "AO (0..1)",
+    "mean_bias_edges": "AO (0..1), raster - truth",
+    "mean_bias_interior": "AO (0..1), raster - truth",
+    "edge_pixels": "pixels",
+    "interior_pixels": "pixels",
+    "truth_mean": "AO (0..1)",
+    "raster_mean": "AO (0..1)",
+    "halo_pixels": "pixels (edge band half-width)",
+    "depth_jump_rel": "relative depth jump",
+    "truth_mean_stderr": "AO (0..1), Monte-Carlo standard error",
+    "truth_noise_rmse": "AO (0..1), Monte-Carlo standard error",
 }
 
 # Bias knobs of ShadowConfig and the unit each is measured in (config.py).
@@ -66,7 +77,18 @@ RUN_IMAGES = (
     ("classes.png", "Error classes", "classes"),
     ("error.png", "Errors: false light / false shadow", "error"),
     ("aliasing_factor.png", "Perspective aliasing factor m", None),
+    ("ao_truth.png", "AO truth (ray traced)", None),
+    ("ao_raster.png", "SSAO (raster)", None),
+    ("ao_diff.png", "SSAO − truth (signed, AO units)", None),
 )
+SIDE_BY_SIDE = {"truth.png", "raster.png", "classes.png", "error.png", "ao_truth.png", "ao_raster.png"}
+# Colour-mapped images with their own colour bar (shown at their own size), and what they mean.
+HEATMAPS = {
+    "aliasing_factor.png": "m = screen pixels covered by one shadow-map texel along its longest direction "
+                           "(Lloyd et al. 2006); m > 1 is undersampling. Log colour scale; dark background: not evaluated.",
+    "ao_diff.png": "SSAO minus ray-traced AO per pixel (AO units; red: SSAO lighter, blue: SSAO darker); "
+                   "grey: not evaluated.",
+}
 # (truth, raster) image pairs for the flip / slide control, first found wins.
 COMPARE_PAIRS = (("truth.png", "raster.png"), ("ao_truth.png", "ao_raster.png"), ("truth_ao.png", "raster_ao.png"))
 
@@ -232,18 +254,13 @@ def command_for(row: dict) -> str:
     for key in ("width", "height"):
         if row.get(key) is not None:
             words += [f"--{key}", str(row[key])]
-    if kind == "ao":
-        for key in ("method", "radius", "samples"):
-            if cfg.get(key) is not None:
-                words += [f"--{key}", str(cfg[key])]
-    else:
-        for key, value in cfg.items():
-            flag = "--" + key.replace("_", "-")
-            if isinstance(value, bool):
-                if value:
-                    words.append(flag)
-            elif value is not None:
-                words += [flag, str(value)]
+    for key, value in cfg.items():  # every config key is a flag of `compare` / `ao`
+        flag = "--" + key.replace("_", "-")
+        if isinstance(value, bool):
+            if value:
+                words.append(flag)
+        elif value is not None:
+            words += [flag, str(value)]
     return shlex.join(words)
 
 
@@ -315,12 +332,20 @@ def _score(row: dict) -> tuple:
 # ---------------------------------------------------------------- run pages
 
 
+def kind_of(record: dict) -> str:
+    """'shadow' or 'ao': the row's kind, else inferred (a bare `ao --json` record has AO truth and no light)."""
+    if record.get("kind") in ("shadow", "ao"):
+        return record["kind"]
+    return "ao" if isinstance(record.get("truth"), dict) and "light" not in record else "shadow"
+
+
 def run_view(record: dict, folder: Path, *, run_id: str | None = None, back_href: str | None = None) -> dict:
     """View model of one run page, from a record and the folder holding its PNGs.
 
     Image paths are relative to `folder` (where the page's index.html goes)."""
     folder = Path(folder)
-    kind = record.get("kind", "shadow")
+    record = {**record, "kind": kind_of(record)}
+    kind = record["kind"]
     metrics = record.get("metrics") or {}
     present = {p.name for p in folder.glob("*.png")} if folder.is_dir() else set()
     images = []
@@ -336,9 +361,9 @@ def run_view(record: dict, folder: Path, *, run_id: str | None = None, back_href
         if a in present and b in present:
             pair = {"a": a, "b": b, "a_label": "truth", "b_label": "raster"}
             break
-    side = [im for im in images if im["src"] in {"truth.png", "raster.png", "classes.png", "error.png"}]
-    heat = [im for im in images if im["src"] == "aliasing_factor.png"]
-    other = [im for im in images if im not in side and im not in heat]
+    side = [im for im in images if im["src"] in SIDE_BY_SIDE]
+    heat = [dict(im, note=HEATMAPS[im["src"]]) for im in images if im["src"] in HEATMAPS]
+    other = [im for im in images if im["src"] not in SIDE_BY_SIDE and im["src"] not in HEATMAPS]
     width, height = record.get("width"), record.get("height")
     metric_rows = [
         {"name": k, "value": fmt(v) if not isinstance(v, (dict, list)) else json.dumps(v), "unit": METRIC_UNITS.get(k, "")}
