@@ -136,7 +136,8 @@ def rigid_view(view: View) -> tuple[np.ndarray, np.ndarray]:
 
 
 def view_space_gbuffer(gb: GBuffer, view: View) -> tuple[np.ndarray, np.ndarray]:
-    """(H, W, 4) float32 view-space position (w = 1 covered) and (H, W, 4) normal."""
+    """(H, W, 4) float32 view-space position (w = 1 covered) and (H, W, 4) normal
+    (w = dot(normal, position): the texel's plane; all 0 on background)."""
     v, _ = rigid_view(view)
     covered = gb.covered & np.all(np.isfinite(gb.position), axis=-1)
     p = np.nan_to_num(gb.position.astype(np.float64)) @ v[:3, :3].T + v[:3, 3]
@@ -146,6 +147,7 @@ def view_space_gbuffer(gb: GBuffer, view: View) -> tuple[np.ndarray, np.ndarray]
     pos[covered, :3] = p[covered]
     pos[covered, 3] = 1.0
     nrm[covered, :3] = n[covered]
+    nrm[covered, 3] = np.einsum("ij,ij->i", n[covered], p[covered])
     return pos, nrm
 
 

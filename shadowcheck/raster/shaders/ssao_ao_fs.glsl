@@ -6,7 +6,8 @@
 // x right, y up, looking along -z), row 0 = GL bottom (uploaded by ssao.py).
 
 uniform sampler2D u_position;   // xyz view-space position, w = 1 where covered
-uniform sampler2D u_normal;     // xyz view-space unit normal, turned towards the viewer
+uniform sampler2D u_normal;     // xyz view-space unit normal, turned towards the viewer,
+                                // w = dot(normal, position) (the texel's plane); 0 on background
 uniform mat4 u_proj;            // rigid view space -> clip
 uniform mat4 u_inv_proj;        // its inverse
 uniform vec2 u_size;            // viewport in pixels (W, H)
@@ -34,23 +35,26 @@ vec4 fetch(vec2 px) {
 }
 
 // GTAO taps: the surface point seen at an exact (sub-pixel) position px, taken as the
-// view ray through px met with the tangent plane of the texel under it. Exact on
-// planes, and it keeps taps on the slice (a texel centre is up to half a pixel off
-// the slice line, which on grazing planes reads as false occlusion). Where the ray
-// grazes that tangent plane the texel centre itself is used.
+// view ray through px met with the plane of the texel under it (u_normal: normal and
+// n.p, one fetch). Exact on planes, and it keeps taps on the slice (a texel centre is
+// up to half a pixel off the slice line, which on grazing planes reads as false
+// occlusion). Where the ray grazes that plane the texel centre itself is used.
 const float MIN_TAP_COS = 0.05;
 vec4 surface_at(vec2 px) {
-    vec4 q = fetch(px);
-    if (q.w == 0.0) return q;
-    vec3 nq = texelFetch(u_normal, ivec2(px), 0).xyz;
+    if (px.x < 0.0 || px.y < 0.0 || px.x >= u_size.x || px.y >= u_size.y) return vec4(0.0);
+    vec4 pl = texelFetch(u_normal, ivec2(px), 0);
+    if (pl.xyz == vec3(0.0)) return vec4(0.0);
     vec2 ndc = px / u_size * 2.0 - 1.0;
-    vec4 a = u_inv_proj * vec4(ndc, -1.0, 1.0);
-    vec4 b = u_inv_proj * vec4(ndc, 1.0, 1.0);
-    vec3 o = a.xyz / a.w;
-    vec3 dir = b.xyz / b.w - o;
-    float den = dot(dir, nq);
-    if (abs(den) < MIN_TAP_COS * length(dir)) return q;
-    return vec4(o + dir * (dot(q.xyz - o, nq) / den), 1.0);
+#ifdef ORTHO
+    vec3 o = (u_inv_proj * vec4(ndc, -1.0, 1.0)).xyz;  // affine projection: w = 1
+    vec3 dir = vec3(0.0, 0.0, -1.0);
+#else
+    vec3 o = vec3(0.0);  // the eye
+    vec3 dir = (u_inv_proj * vec4(ndc, 1.0, 1.0)).xyz;  // a point of the ray times w > 0: scale is free
+#endif
+    float den = dot(dir, pl.xyz);
+    if (abs(den) < MIN_TAP_COS * length(dir)) return texelFetch(u_position, ivec2(px), 0);
+    return vec4(o + dir * ((pl.w - dot(o, pl.xyz)) / den), 1.0);
 }
 
 vec3 noise_at(ivec2 pixel) {
