@@ -180,8 +180,7 @@ def save_diff_heatmap(path: Path, diff: np.ndarray, *, vrange: float = DIFF_RANG
     h, w = diff.shape
     zoom = max(1.0, 480.0 / w)  # small images are drawn larger (nearest neighbour)
     fig, ax = plt.subplots(figsize=(w * zoom / 100 + 1.4, h * zoom / 100 + 0.3), dpi=100)
-    cmap = plt.get_cmap(DIFF_CMAP).copy()
-    cmap.set_bad((0.35, 0.35, 0.35))
+    cmap = plt.get_cmap(DIFF_CMAP).with_extremes(bad=(0.35, 0.35, 0.35))
     im = ax.imshow(np.ma.masked_invalid(diff), cmap=cmap, vmin=-vrange, vmax=vrange, interpolation="nearest")
     fig.colorbar(im, ax=ax, label=label, fraction=0.046, pad=0.02)
     ax.set_axis_off()
