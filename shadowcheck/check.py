@@ -5,8 +5,8 @@ docs/ci.md is the reference of the schema. In short::
 
     reference = "reference"            # reference store, relative to this file
 
-    [defaults]                         # merged into every [[check]] (optional)
-    width = 256
+    [defaults]                         # merged into every [[check]] (optional;
+    width = 256                        # config: the keys each check's kind knows)
     height = 192
     thresholds = ["alignment.mismatch_fraction <= 0.001"]
 
@@ -261,6 +261,15 @@ def _ao_config(values, where: str) -> dict:
     return {**ssao.as_dict(), "truth_samples": truth.samples, "seed": truth.seed}
 
 
+def _options(kind: str) -> tuple[str, ...]:
+    """The config keys of a kind: ShadowConfig fields, or SSAOConfig fields + the AO truth's."""
+    from shadowcheck.config import SSAOConfig, ShadowConfig
+
+    if kind == "ao":
+        return tuple(f.name for f in fields(SSAOConfig)) + AO_TRUTH_KEYS
+    return tuple(f.name for f in fields(ShadowConfig))
+
+
 def load_config(path=None, cwd=None) -> CheckConfig:
     """Parse and validate the whole thresholds file (no rendering)."""
     path, table = find_config(path, cwd)
@@ -279,6 +288,11 @@ def load_config(path=None, cwd=None) -> CheckConfig:
     bad = sorted(set(defaults) - set(DEFAULT_KEYS))
     if bad:
         raise InputError(f"{file}: {prefix}defaults.{bad[0]}: unknown key (known: {', '.join(DEFAULT_KEYS)})")
+    dcfg = defaults.get("config", {})
+    if isinstance(dcfg, dict):
+        stray = sorted(set(dcfg) - set(_options("shadow")) - set(_options("ao")))
+        if stray:
+            raise InputError(f"{file}: {prefix}defaults.config.{stray[0]}: not an option of shadow or ao checks")
     entries = table.get("check")
     if entries is None:
         raise InputError(f"{file}: no [[{prefix}check]] entries")
@@ -296,10 +310,10 @@ def load_config(path=None, cwd=None) -> CheckConfig:
             raise InputError(f"{file}: {prefix}defaults.config: must be a table of shadow-map options")
         if not isinstance(ecfg, dict):
             raise InputError(f"{where}.config: must be a table of shadow-map options, e.g. {{ method = \"uniform\" }}")
-        merged_cfg = {**dcfg, **ecfg}
         kind = merged.get("kind", "shadow")
         if kind not in KNOWN_METRICS:
             raise InputError(f"{where}.kind: {kind!r} is not 'shadow' or 'ao'")
+        merged_cfg = {**{k: v for k, v in dcfg.items() if k in _options(kind)}, **ecfg}
         scene_text = merged.get("scene")
         if not isinstance(scene_text, str) or not scene_text:
             raise InputError(f"{where}.scene: missing (a scene file path, relative to {path.name})")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -364,3 +365,14 @@ def test_tightened_threshold_fails_naming_the_row(bundled_run, tmp_path, monkeyp
     failed = {(c.get("classname"), c.get("name")) for c in suite.iter("testcase") if c.find("failure") is not None}
     assert failed == {(f"shadowcheck.{name}", t) for name, ts in extra.items() for t in ts}
     assert f"failed: {victim['name']}" in out and f"failed: {other['name']}" not in out
+
+
+def test_the_example_in_docs_ci_md_parses(tmp_path):
+    """docs/ci.md's thresholds example is a valid file (scenes made absolute)."""
+    text = (ROOT / "docs" / "ci.md").read_text()
+    block = re.search(r"```toml\n(.*?)```", text, flags=re.S).group(1)
+    block = block.replace('"scenes/', f'"{ROOT.as_posix()}/scenes/')
+    cfg = ck.load_config(write(tmp_path, block))
+    assert [c.kind for c in cfg.checks] == ["shadow", "ao"]
+    assert cfg.checks[0].thresholds[0].text == "alignment.mismatch_fraction <= 0.001"
+    assert cfg.checks[0].config["resolution"] == 1024 and cfg.checks[1].config["truth_samples"] == 64
