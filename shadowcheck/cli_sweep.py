@@ -29,7 +29,8 @@ def _scheduler_options(f):
 @_scheduler_options
 @_reference_option
 @click.option("--all-rows", is_flag=True, help="Print every configuration in the summary, not only the Pareto fronts.")
-def sweep(sweep_file, out_dir, workers, scheduler, reference_dir, all_rows):
+@click.option("--no-images", is_flag=True, help="Write only result.json per run (no PNGs; about twice as fast).")
+def sweep(sweep_file, out_dir, workers, scheduler, reference_dir, all_rows, no_images):
     """Run every (scene, sensor, light, configuration) of a sweep file against the truth.
 
     Truth is computed once per (scene content, view, light, size) into the
@@ -44,7 +45,7 @@ def sweep(sweep_file, out_dir, workers, scheduler, reference_dir, all_rows):
 
     console = Console()
     report = run_sweep(sweep_file, out_dir, workers=workers, scheduler=scheduler, reference=reference_dir,
-                       console=console, show_table=not all_rows)
+                       console=console, show_table=not all_rows, images=not no_images)
     if all_rows and report.rows:
         pareto.print_summary(report.rows, console, only_front=False)
     if report.failed:

@@ -94,7 +94,10 @@ class ProcessExecutor(Executor):
                 try:
                     value = fut.result()
                 except BrokenProcessPool as exc:
-                    raise RuntimeError(f"a sweep worker process died ({exc})") from None
+                    raise RuntimeError(
+                        f"a sweep worker process died ({exc}); a script that starts a sweep with workers "
+                        "must guard its top level with `if __name__ == \"__main__\":` (spawned workers import it)"
+                    ) from None
                 except BaseException as exc:  # noqa: BLE001 - reported per task
                     line, detail = _describe(exc)
                     yield Outcome(i, error=line, detail=detail)

@@ -150,7 +150,7 @@ def print_summary(rows: list[dict], console=None, *, only_front: bool = True) ->
             m = r.get("metrics") or {}
             cells = [config_label(r, options[kind]), f"{float(_get(r, TIME)) * 1e3:.2f}"]
             if kind == "shadow":
-                cells += [f"{m.get('misclassified_fraction', math.nan):.4%}", f"{m.get('ssim', math.nan):.4f}",
+                cells += [f"{m.get('misclassified_fraction', math.nan) * 100:.3f}%", f"{m.get('ssim', math.nan):.4f}",
                           str(m.get("acne", "")), str(m.get("peter_panning", "")), str(m.get("aliasing", ""))]
             else:
                 cells += [f"{m.get('rmse', math.nan):.4f}", f"{m.get('ssim', math.nan):.4f}"]

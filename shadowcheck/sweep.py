@@ -251,7 +251,8 @@ class RunKind:
     Driver side: parse(section, where) -> list of config dicts; uses_light;
     truth_key(scene, view, light, config) -> str; command(run) -> str.
     Worker side: truth(scene, view, light, config, store) -> compare.TruthInfo;
-    run(scene, sensor, view, light, config, store, gl) -> (record, {file name: bytes}, warning);
+    run(scene, sensor, view, light, config, store, gl, images=True) -> (record, {file name: bytes}, warning)
+    (images=False: only result.json);
     optional warmup_key(payload) / warmup(scene, view, light, config, gl): an untimed
     render the first time a worker meets a key, so that timings are of a warm
     context (shader compilation and first allocations are not measured).
@@ -270,7 +271,7 @@ class RunKind:
     def truth(self, scene, view, light, config, store):
         raise NotImplementedError
 
-    def run(self, scene, sensor, view, light, config, store, gl):
+    def run(self, scene, sensor, view, light, config, store, gl, *, images: bool = True):
         raise NotImplementedError
 
     def command(self, run: "Run") -> str:
@@ -321,16 +322,18 @@ class ShadowKind(RunKind):
 
         compare.shadow_raster(scene, view, light, ShadowConfig(**config), gl)
 
-    def run(self, scene, sensor, view, light, config, store, gl):
+    def run(self, scene, sensor, view, light, config, store, gl, *, images=True):
         from shadowcheck import compare
         from shadowcheck.config import ShadowConfig
 
         cfg = ShadowConfig(**config)
         gb, lt, info = compare.shadow_truth(scene, view, light, store=store)
         raster = compare.shadow_raster(scene, view, light, cfg, gl)
-        record, images = compare.result_record(scene, sensor, view, light, cfg, gb, lt, raster, info)
+        record, pixel_images = compare.result_record(scene, sensor, view, light, cfg, gb, lt, raster, info)
+        if not images:
+            return record, {"result.json": compare.dumps(record).encode()}, info.warning
         with tempfile.TemporaryDirectory(prefix="shadowcheck-run-") as tmp:
-            written = compare.write_outputs(Path(tmp), light, gb, lt, raster, images, record)
+            written = compare.write_outputs(Path(tmp), light, gb, lt, raster, pixel_images, record)
             files = {p.name: p.read_bytes() for p in written}
         return record, files, info.warning
 
@@ -404,15 +407,17 @@ class AOKind(RunKind):
 
         ao_run.ao_raster(scene, view, self._configs(config)[0], gl)
 
-    def run(self, scene, sensor, view, light, config, store, gl):
+    def run(self, scene, sensor, view, light, config, store, gl, *, images=True):
         from shadowcheck import ao_run
 
         ssao, truth_cfg = self._configs(config)
         truth_gb, t, info = ao_run.ao_truth(scene, view, truth_cfg, store=store)
         raster = ao_run.ao_raster(scene, view, ssao, gl)
-        record, images = ao_run.result_record(scene, sensor, view, ssao, truth_cfg, truth_gb, t, raster, info)
+        record, pixel_images = ao_run.result_record(scene, sensor, view, ssao, truth_cfg, truth_gb, t, raster, info)
+        if not images:
+            return record, {"result.json": ao_run.dumps(record).encode()}, info.warning
         outputs = {"truth": t.ao, "stderr": t.stderr, "raster": raster.ao, "truth_gb": truth_gb,
-                   "raster_gb": raster.gbuffer, "warning": info.warning, **images}
+                   "raster_gb": raster.gbuffer, "warning": info.warning, **pixel_images}
         with tempfile.TemporaryDirectory(prefix="shadowcheck-run-") as tmp:
             written = ao_run.write_outputs(Path(tmp), record, outputs)
             files = {p.name: p.read_bytes() for p in written}
@@ -632,7 +637,7 @@ def run_task(payload: dict) -> dict:
         kind.warmup(scene, view, light, payload["config"], gl)
         st.warmed.add((payload["kind"], warm_key))
     record, files, warning = kind.run(scene, payload["sensor"], view, light, payload["config"],
-                                      ReferenceStore(payload["store"]), gl)
+                                      ReferenceStore(payload["store"]), gl, images=payload.get("images", True))
     return {"record": record, "files": files, "warning": warning}
 
 
@@ -760,8 +765,13 @@ def build_truths(runs: list[Run], store, executor, *, loader: str = DEFAULT_LOAD
 
 
 def run_sweep(sweep, out_dir, *, workers: int | None = None, scheduler: str | None = None, reference=None,
-              console=None, loader: str = DEFAULT_LOADER, executor=None, show_table: bool = True) -> SweepReport:
-    """Run a sweep into the results folder `out_dir` (resuming it); see the module docstring."""
+              console=None, loader: str = DEFAULT_LOADER, executor=None, show_table: bool = True,
+              images: bool = True) -> SweepReport:
+    """Run a sweep into the results folder `out_dir` (resuming it); see the module docstring.
+
+    workers / scheduler: where runs execute (`executors.make_executor`); executor: a
+    ready executor instead (not closed here). images=False: runs/<run_id>/ gets only
+    result.json (the PNGs are most of a small run's cost)."""
     from shadowcheck import pareto
     from shadowcheck.executors import InlineExecutor, check_executor_args, make_executor
     from shadowcheck.reference import ReferenceStore
@@ -797,7 +807,7 @@ def run_sweep(sweep, out_dir, *, workers: int | None = None, scheduler: str | No
                     if r.truth_key in failed_keys:
                         report.failed.append((r.run_id, f"its truth failed: {failed_keys[r.truth_key]}"))
                 todo = [r for r in pending if r.truth_key not in failed_keys]
-                payloads = [r.payload(str(store.root), loader, kinds[r.kind].ref) for r in todo]
+                payloads = [r.payload(str(store.root), loader, kinds[r.kind].ref) | {"images": images} for r in todo]
                 t0 = time.perf_counter()
                 with _Progress(console) as progress:
                     task = progress.task("runs", len(payloads))

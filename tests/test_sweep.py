@@ -323,3 +323,29 @@ def test_cli_errors_are_one_line_exit_2(tmp_path, inline_sweep):
         assert r.returncode == 2 and len(lines) == 1 and fragment in lines[0], (args, r.returncode, r.stderr)
     r = run("sweep", "--help")
     assert r.returncode == 0 and "SWEEP.toml" in r.stdout
+
+
+def test_ao_section_runs_ssao_against_ao_truth(tmp_path):
+    pytest.importorskip("shadowcheck.ao_run")
+    body = "[ao]\nmethod = [\"crytek\", \"gtao\"]\nradius = 0.5\nsamples = 8\ntruth_samples = 16\n"
+    toml = write_sweep(tmp_path / "s.toml", [SPOT], body, size=(64, 48))
+    con, buf = console()
+    report = sw.run_sweep(toml, tmp_path / "out", reference=tmp_path / "ref", console=con, images=False)
+    assert report.done == 2 and report.truth_rendered == 1  # one AO truth serves both methods
+    rows = read_rows(tmp_path / "out")
+    assert {r["kind"] for r in rows} == {"ao"} and {r["config"]["method"] for r in rows} == {"crytek", "gtao"}
+    for r in rows:
+        assert r["config"]["truth_samples"] == 16 and r["truth"]["samples"] == 16
+        assert set(r["pareto"]) == {"time_vs_misclassified", "time_vs_ssim", "time_vs_rmse"}
+        assert shlex.split(r["command"])[:2] == ["shadowcheck", "ao"] and "--truth-samples" in r["command"]
+        assert sorted(p.name for p in (tmp_path / "out" / "runs" / r["run_id"]).iterdir()) == ["result.json"]
+    from shadowcheck import cli
+
+    if "ao" not in cli.main.commands:
+        from shadowcheck import cli_ao
+
+        cli_ao.register(cli.main)
+    ctx = cli.main.commands["ao"].make_context("ao", shlex.split(rows[0]["command"])[2:])
+    cfg = rows[0]["config"]
+    assert {k: ctx.params[k] for k in ("method", "radius", "samples", "truth_samples", "seed", "bias", "blur")} == {
+        k: cfg[k] for k in ("method", "radius", "samples", "truth_samples", "seed", "bias", "blur")}
