@@ -827,7 +827,7 @@ def run_sweep(sweep, out_dir, *, workers: int | None = None, scheduler: str | No
         finally:
             if own_executor and executor is not None:
                 executor.close()
-            rows = results.rows()
+            rows = _plan_order(results.rows(), plan.runs)
             pareto.mark(rows)
             results.rewrite(rows)
         ids = {r.run_id for r in plan.runs}
@@ -843,6 +843,13 @@ def run_sweep(sweep, out_dir, *, workers: int | None = None, scheduler: str | No
         pareto.print_summary(report.rows, console)
     console.print(f"wrote {results.rows_path} and {results.csv_path}", highlight=False)
     return report
+
+
+def _plan_order(rows: list[dict], runs: list[Run]) -> list[dict]:
+    """Rows in the plan's order (deterministic whatever the completion order), then
+    rows of other sweeps in their file order."""
+    order = {r.run_id: i for i, r in enumerate(runs)}
+    return sorted(rows, key=lambda r: order.get(r["run_id"], len(order)))  # stable for the others
 
 
 def _write_row(results, run: Run, kind: RunKind, value: dict) -> None:

@@ -300,6 +300,10 @@ def test_dask_and_process_pool_give_the_same_table_as_local(inline_sweep, tmp_pa
     report = sw.run_sweep(inline_sweep["toml"], tmp_path / "pool", reference=ref, workers=2, console=console()[0])
     assert report.done == 8 and report.truth_rendered == 0 and "2 local worker processes" in report.executor
     assert same_table(read_rows(tmp_path / "pool"), inline_sweep["rows"])
+    # whatever order runs complete in, the finished file lists them in the plan's order
+    order = [r["run_id"] for r in inline_sweep["rows"]]
+    assert [r["run_id"] for r in read_rows(tmp_path / "dask")] == order
+    assert [r["run_id"] for r in read_rows(tmp_path / "pool")] == order
 
 
 def test_cli_errors_are_one_line_exit_2(tmp_path, inline_sweep):
