@@ -311,15 +311,15 @@ def test_rebuild_replaces_old_runs(built, tmp_path):
 
 
 @pytest.mark.slow
-def test_report_from_real_compare_records(tmp_path):
+def test_report_from_real_compare_records(tmp_path, request):
     try:
         from shadowcheck import compare as cmp
         from shadowcheck.config import ShadowConfig
-        from shadowcheck.raster.context import gl_context
         from shadowcheck.reference import ReferenceStore
         from shadowcheck.truth.loader import load_scene
     except Exception as exc:
         pytest.skip(f"renderers not importable: {type(exc).__name__}: {exc}")
+    gl = request.getfixturevalue("gl_session")  # conftest's one GL context
     results = tmp_path / "results"
     (results / "runs").mkdir(parents=True)
     (results / "format.json").write_text(json.dumps({"format": vm.FORMAT_NAME, "version": vm.FORMAT_VERSION}))
@@ -327,7 +327,7 @@ def test_report_from_real_compare_records(tmp_path):
     scene = load_scene(str(ROOT / "scenes" / "spot_box_sphere.xml"))
     view, light = cmp.select(scene, 0, 0, 64, 48)
     rows = []
-    with gl_context() as gl:
+    if True:
         for i, (res, bias) in enumerate(((256, 2.0), (512, 2.0), (512, 0.5))):
             config = ShadowConfig(resolution=res, bias_constant=bias)
             gb, lt, info = cmp.shadow_truth(scene, view, light, store=store)
