@@ -718,40 +718,49 @@ def append_step_summary(text: str) -> None:
 
 def check_main(config=None, junit=None, markdown_path=None, reference=None, out_dir=None, report_dir=None,
                runner=None, console=None) -> int:
-    """The `check` command: 0 all pass, 1 any fail; InputError (exit 2) for bad configuration."""
+    """The `check` command: 0 all pass, 1 any fail; InputError (exit 2) for bad configuration
+    (also noted in $GITHUB_STEP_SUMMARY, so a broken gate is visible on the run page)."""
+    try:
+        return _check_main(config, junit, markdown_path, reference, out_dir, report_dir, runner, console)
+    except InputError as exc:
+        append_step_summary(f"## shadowcheck check: ⚠️ bad input (exit 2)\n\n`{exc}`\n")
+        raise
+
+
+def _check_main(config, junit, markdown_path, reference, out_dir, report_dir, runner, console) -> int:
+    import tempfile
+
     from shadowcheck.reference import ReferenceStore
 
     cfg = load_config(config)
     ref = Path(reference) if reference else cfg.reference
     store = ReferenceStore(ref)
-    ref_for_commands = ref
-    if out_dir is None and report_dir is not None:
-        import tempfile
+    with tempfile.TemporaryDirectory(prefix="shadowcheck-check-") as tmp:
+        if out_dir is None and report_dir is not None:
+            out_dir = Path(tmp)  # the report needs the run folders; they go when it is written
+        out_dir = Path(out_dir) if out_dir else None
+        if runner is None:
+            with Runner(store) as own:
+                results = run_checks(cfg, runner=own, out_dir=out_dir, reference=ref)
+                computed = own.truth_computed
+        else:
+            results = run_checks(cfg, runner=runner, out_dir=out_dir, reference=ref)
+            computed = 0
+        print_table(results, console, config_path=cfg.path)
+        if computed:
+            from rich.console import Console
 
-        out_dir = Path(tempfile.mkdtemp(prefix="shadowcheck-check-"))
-    out_dir = Path(out_dir) if out_dir else None
-    if runner is None:
-        with Runner(store) as own:
-            results = run_checks(cfg, runner=own, out_dir=out_dir, reference=ref_for_commands)
-            computed = own.truth_computed
-    else:
-        results = run_checks(cfg, runner=runner, out_dir=out_dir, reference=ref_for_commands)
-        computed = 0
-    print_table(results, console, config_path=cfg.path)
-    if computed:
-        from rich.console import Console
+            (console or Console()).print(
+                f"note: {computed} truth entr{'y was' if computed == 1 else 'ies were'} traced and stored in "
+                f"{store.root}; commit them so the next run reads them instead", markup=False, highlight=False)
+        if junit:
+            write_text(junit, junit_xml(results, config_path=cfg.path))
+        md = markdown(results, config_path=cfg.path)
+        if markdown_path:
+            write_text(markdown_path, md)
+        append_step_summary(md)
+        if report_dir is not None:
+            from shadowcheck.report import build_report
 
-        (console or Console()).print(
-            f"note: {computed} truth entr{'y was' if computed == 1 else 'ies were'} traced and stored in "
-            f"{store.root}; commit them so the next run reads them instead", markup=False, highlight=False)
-    if junit:
-        write_text(junit, junit_xml(results, config_path=cfg.path))
-    md = markdown(results, config_path=cfg.path)
-    if markdown_path:
-        write_text(markdown_path, md)
-    append_step_summary(md)
-    if report_dir is not None:
-        from shadowcheck.report import build_report
-
-        build_report(out_dir, report_dir)
+            build_report(out_dir, report_dir)
     return 0 if all(r.passed for r in results) else 1

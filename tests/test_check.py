@@ -176,6 +176,36 @@ def test_bad_config_is_one_line_exit_2(tmp_path, text, fragment):
     assert "Traceback" not in err
 
 
+def test_bad_config_is_noted_in_the_step_summary(tmp_path, monkeypatch):
+    summary = tmp_path / "summary.md"
+    monkeypatch.setenv("GITHUB_STEP_SUMMARY", str(summary))
+    path = write(tmp_path, GOOD.replace('"acne == 0"', '"acne = 0"'))
+    code, _, err = cli(["check", "--config", str(path)])
+    assert code == 2 and "unknown operator '='" in err
+    assert "bad input (exit 2)" in summary.read_text() and "unknown operator" in summary.read_text()
+
+
+def test_report_of_the_checked_runs(tmp_path, monkeypatch):
+    """--report without --out: the report is written and the temporary run folders go."""
+    monkeypatch.delenv("GITHUB_STEP_SUMMARY", raising=False)
+    import numpy as np
+
+    from shadowcheck import images
+
+    def run(spec):
+        def outputs(out_dir):
+            out_dir.mkdir(parents=True, exist_ok=True)
+            images.save_png(out_dir / "truth.png", np.zeros((8, 8, 3), np.uint8))
+            images.save_png(out_dir / "raster.png", np.full((8, 8, 3), 255, np.uint8))
+        return fake_record(spec), outputs
+
+    rc = ck.check_main(write(tmp_path, GOOD), report_dir=tmp_path / "rep", runner=run)
+    assert rc == 0
+    page = (tmp_path / "rep" / "index.html").read_text()
+    assert 'data-run="spot-a"' in page
+    assert (tmp_path / "rep" / "runs" / "spot-a" / "truth.png").is_file()
+
+
 def test_missing_config_file_is_exit_2(tmp_path):
     code, _, err = cli(["check", "--config", str(tmp_path / "none.toml")])
     assert code == 2 and "no such file" in err
