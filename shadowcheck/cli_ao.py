@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import click
 
+from shadowcheck.errors import InputError
+
 
 def _print_record(record: dict) -> None:
     m, t, tm, cfg = record["metrics"], record["truth"], record["timing"], record["config"]
@@ -20,6 +22,10 @@ def _print_record(record: dict) -> None:
                + ("from the reference store" if tm["truth_cached"] else f"{tm['truth_s']:.2f} s"))
     passes = ", ".join(f"{k} {v * 1e3:.2f} ms" for k, v in tm["raster_passes"].items())
     click.echo(f"  raster: {passes} ({tm['timer']}, {tm['device']})")
+
+
+# AOTruthConfig's messages name the `truth` command's flags; the `ao` command spells them so.
+_TRUTH_FLAGS = {"--ao-samples": "--truth-samples", "--ao-seed": "--seed", "--ao-radius": "--radius"}
 
 
 def register(main: click.Group) -> None:
@@ -60,7 +66,13 @@ def register(main: click.Group) -> None:
 
         ssao = SSAOConfig(method=method, radius=radius, samples=samples, bias=bias, blur=blur,
                           blur_depth_sigma=blur_depth_sigma)
-        truth = AOTruthConfig(radius=radius, samples=truth_samples, seed=seed)
+        try:
+            truth = AOTruthConfig(radius=radius, samples=truth_samples, seed=seed)
+        except InputError as exc:  # AOTruthConfig names the `truth` command's flags
+            msg = str(exc)
+            for theirs, ours in _TRUTH_FLAGS.items():
+                msg = msg.replace(theirs, ours)
+            raise InputError(msg) from None
         record, outputs = ao_run.run_ao(scene, sensor=sensor, width=width, height=height, ssao=ssao, truth=truth,
                                         reference_dir=reference_dir, use_cache=not no_cache)
         if outputs["warning"]:

@@ -275,7 +275,9 @@ def test_ao_command_json_pngs_cache_and_errors(tmp_path):
     rec2 = json.loads((tmp_path / "r2.json").read_text())
     assert rec2["timing"]["truth_cached"] is True and rec2["timing"]["truth_s"] == 0.0
     assert rec2["metrics"]["rmse"] > rec["metrics"]["rmse"]
-    for bad in (("--method", "sobel"), ("--radius", "-1"), ("--samples", "0"), ("--sensor", "3")):
+    for bad in (("--method", "sobel"), ("--radius", "-1"), ("--samples", "0"), ("--sensor", "3"),
+                ("--truth-samples", "0"), ("--seed", "-2")):
         rb = run_ao(*args, *bad, cwd=tmp_path)
         lines = [ln for ln in rb.stderr.splitlines() if ln.strip()]
         assert rb.returncode == 2 and len(lines) == 1 and "Traceback" not in rb.stderr, (bad, rb.stderr)
+        assert bad[0] in lines[0], (bad, lines[0])
