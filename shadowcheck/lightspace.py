@@ -13,16 +13,24 @@ Building blocks, each a pure function so that the methods the project adds
 - `spot_light_space`: one perspective map for a spot light;
 - `view_frustum_corners`, `depth_range_of_points`: the camera's view volume,
   optionally clipped to a depth range;
+- `view_body` (`clip_planes`, `box_planes`, `polytope_vertices`): the body a map
+  must cover, i.e. the view volume (or one cascade's slice of it) intersected with
+  the scene bounds, as the vertices of that convex polytope;
 - `fit_ortho`: an orthographic light frustum around a set of points,
   intersected with the scene bounds in light x/y, with a z range covering the
   whole scene (so every caster that can shadow a visible receiver is inside);
-- `directional_light_space`: `fit_ortho` applied to the whole view frustum;
+- `directional_light_space`: `fit_ortho` applied to the body of the whole view;
 - `pssm_splits` + `cascade_light_spaces`: parallel-split cascades, one
-  `fit_ortho` per split;
-- `cube_face_views` + `cube_light_spaces`: six 90-degree faces for a point light.
+  `fit_ortho` per slice's body;
+- `lispsm_light_space` (`lispsm_directional`, `lispsm_spot`, `lispsm_warp`,
+  `lispsm_n_opt`) and `lispsm_cascade_light_spaces`: light-space perspective shadow
+  maps (Wimmer et al. 2004), alone or inside each cascade;
+- `cube_face_views` + `cube_light_spaces`: six 90-degree faces for a point light;
+- `map_set`: the maps of a method and how a receiver picks its map (`MapSet`,
+  `cascade_of`, `cube_face_of`).
 
-A new method (LiSPSM) only has to produce a `LightSpace` (its warp goes into
-`proj`); the renderer consumes nothing else.
+Every method only produces `LightSpace`s (a warp goes into `proj`, plus an
+optional caster clip plane); the renderer consumes nothing else.
 """
 
 from __future__ import annotations
@@ -89,6 +97,13 @@ class LightSpace:
     origin: np.ndarray
     direction: np.ndarray
     cutoff_deg: float = 0.0
+    #: (4,) scene-frame plane (a, b, c, e): the shadow pass keeps only casters with
+    #: a x + b y + c z + e >= 0 (gl_ClipDistance). None: no extra plane. A spot light's
+    #: LiSPSM map needs it: its two chained projections would otherwise fold points
+    #: behind the light back into the clip volume.
+    clip_plane: np.ndarray | None = None
+    #: what a method chose, for reports and tests (LiSPSM: n, n_opt, gamma_deg, z_n, d).
+    params: dict | None = None
 
     @property
     def view_proj(self) -> np.ndarray:
@@ -267,6 +282,88 @@ def visible_depth_range(view: View, bounds: tuple[np.ndarray, np.ndarray]) -> tu
     return (n, f) if f > n else None
 
 
+# --- convex bodies: what a map must cover ---------------------------------------------------
+
+#: Relative tolerance (of the scene size) for a point to count as inside a half-space
+#: when the vertices of an intersection of half-spaces are enumerated.
+BODY_TOLERANCE = 1e-9
+
+
+def clip_planes(m: np.ndarray) -> np.ndarray:
+    """The six half-spaces of a clip matrix's view volume, (6, 4): row r = (a, b, c, e)
+    with a x + b y + c z + e >= 0 inside (-w <= x, y, z <= w, i.e. rows w +- x, w +- y,
+    w +- z of m). Works for perspective and orthographic matrices alike."""
+    m = np.asarray(m, np.float64)
+    return np.array([m[3] + s * m[i] for i in range(3) for s in (1.0, -1.0)])
+
+
+def box_planes(lo, hi) -> np.ndarray:
+    """The six half-spaces of the box [lo, hi], (6, 4), in the `clip_planes` convention."""
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    rows = []
+    for a in range(3):
+        e = np.zeros(3)
+        e[a] = 1.0
+        rows += [[*e, -lo[a]], [*(-e), hi[a]]]
+    return np.array(rows)
+
+
+def polytope_vertices(planes: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """Vertices of the bounded convex polytope {p : a.p + e >= 0 for every row}, (k, 3)
+    float64 (k = 0 when it is empty). Every triple of planes with a unique intersection
+    point is solved; points inside all half-spaces (to BODY_TOLERANCE * scale) are kept
+    and duplicates merged. Degenerate polytopes (a flat box, a single point) come out
+    right: their vertices satisfy both of two opposite planes."""
+    from itertools import combinations
+
+    pl = np.asarray(planes, np.float64)
+    norm = np.linalg.norm(pl[:, :3], axis=1)
+    pl = pl[norm > 0] / norm[norm > 0, None]
+    idx = np.array(list(combinations(range(len(pl)), 3)))
+    if len(idx) == 0:
+        return np.zeros((0, 3))
+    a = pl[idx, :3]  # (T, 3, 3)
+    e = -pl[idx, 3]
+    det = np.linalg.det(a)
+    ok = np.abs(det) > 1e-12
+    pts = np.linalg.solve(a[ok], e[ok][..., None])[..., 0]
+    tol = BODY_TOLERANCE * max(scale, 1.0)
+    inside = np.all(pts @ pl[:, :3].T + pl[:, 3] >= -tol, axis=1)
+    pts = pts[inside]
+    if len(pts) == 0:
+        return pts
+    key = np.round(pts / (tol * 10.0)).astype(np.int64)
+    _, first = np.unique(key, axis=0, return_index=True)
+    return pts[np.sort(first)]
+
+
+def _view_at(view: View, near: float, far: float) -> View:
+    from dataclasses import replace
+
+    return replace(view, near=float(near), far=float(far))
+
+
+def view_body(
+    view: View, bounds: tuple[np.ndarray, np.ndarray], near: float | None = None, far: float | None = None,
+    extra_planes: np.ndarray | None = None,
+) -> np.ndarray:
+    """Vertices (k, 3) of the body a shadow map must cover for the view between eye depths
+    `near` and `far` (default: the visible depth range): the view volume of that slice
+    intersected with the scene bounds (and with `extra_planes`, e.g. a spot light's
+    frustum). Empty (0, 3) when they do not meet. Casters are added by each fit (its
+    depth range reaches the light), not here."""
+    rng = visible_depth_range(view, bounds) or (view.near, view.far)
+    near = rng[0] if near is None else near
+    far = rng[1] if far is None else far
+    v = _view_at(view, near, far)
+    planes = [clip_planes(gl_projection_matrix(v) @ gl_view_matrix(v)), box_planes(*bounds)]
+    if extra_planes is not None:
+        planes.append(np.asarray(extra_planes, np.float64))
+    lo, hi = (np.asarray(b, np.float64) for b in bounds)
+    scale = float(max(np.max(np.abs(lo)), np.max(np.abs(hi)), np.linalg.norm(hi - lo), far))
+    return polytope_vertices(np.concatenate(planes), scale)
+
+
 # --- directional lights: orthographic fit ---------------------------------------------------
 
 
@@ -326,14 +423,17 @@ def directional_light_space(
     light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray], *, snap_resolution: int | None = None
 ) -> LightSpace:
     """One orthographic map of a directional light fitted to the camera's view
-    volume (clipped to the scene's depth range) and the scene bounds (`fit_ortho`)."""
+    volume (clipped to the scene's depth range) intersected with the scene bounds
+    (`view_body`, then `fit_ortho`: z covers the whole scene, so every caster)."""
     if light.kind != "directional":
         raise InputError(f"light {light.index} ({light.name}): expected a directional light, got {light.kind}")
     d = np.asarray(light.direction, np.float64)
     d = d / np.linalg.norm(d)
     v = directional_view(d, bounds)
     rng = visible_depth_range(view, bounds)
-    pts = view_frustum_corners(view, *rng) if rng else box_corners(*bounds)
+    pts = view_body(view, bounds, *rng) if rng else box_corners(*bounds)
+    if len(pts) == 0:
+        pts = view_frustum_corners(view, *rng)
     proj, near, far = fit_ortho(v, pts, bounds, snap_resolution=snap_resolution)
     return LightSpace("orthographic", v, proj, near, far, np.linalg.inv(v)[:3, 3], d)
 
@@ -357,8 +457,10 @@ def cascade_light_spaces(
     light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray], count: int, split_lambda: float,
     *, snap_resolution: int | None = None,
 ) -> tuple[list[LightSpace], np.ndarray]:
-    """One orthographic map per PSSM split of the visible depth range. Returns the
-    light spaces and the split distances (view-axis depths, (count + 1,))."""
+    """One orthographic map per PSSM split of the visible depth range, each fitted
+    tightly to its slice of the view volume intersected with the scene bounds
+    (`view_body`; z over the whole scene, so every caster). Returns the light spaces
+    and the split distances (view-axis depths, (count + 1,))."""
     if light.kind != "directional":
         raise InputError(f"light {light.index} ({light.name}): cascades need a directional light, got {light.kind}")
     d = np.asarray(light.direction, np.float64)
@@ -368,12 +470,280 @@ def cascade_light_spaces(
     splits = pssm_splits(rng[0], rng[1], count, split_lambda)
     spaces = []
     for a, b in zip(splits[:-1], splits[1:]):
-        proj, near, far = fit_ortho(v, view_frustum_corners(view, a, b), bounds, snap_resolution=snap_resolution)
+        pts = view_body(view, bounds, a, b)
+        if len(pts) == 0:  # a slice that misses the bounds (cannot hold a visible receiver)
+            pts = view_frustum_corners(view, a, b)
+        proj, near, far = fit_ortho(v, pts, bounds, snap_resolution=snap_resolution)
         spaces.append(LightSpace("orthographic", v, proj, near, far, np.linalg.inv(v)[:3, 3], d))
     return spaces, splits
 
 
+# --- LiSPSM (Wimmer, Scherzer, Purgathofer 2004) ------------------------------------------
+#
+# All in float64. A light is first brought into a *directional space* Q in which it
+# travels along one fixed direction l: the scene frame itself for a directional light;
+# the spot's own clip space (after its perspective divide) for a spot light, where the
+# spot becomes a directional light along +z (its post-perspective space, Wimmer et al.
+# sec. 6). In Q:
+#
+# 1. frame R: light eye frame looking along l whose +y axis is the view direction
+#    projected onto the plane perpendicular to l (the shadow plane);
+# 2. body B = view volume (clipped to the scene's depth range, or one cascade's slice)
+#    intersected with the scene bounds (and the spot's frustum); extruded towards the
+#    light: every body vertex also at the caster range's end nearest to the light (the
+#    bounds' for a directional light, the spot's near plane for a spot) - the convex
+#    hull of those points holds every caster that can shadow a receiver in B;
+# 3. the warp W: a perspective projection along +y with its centre n in front of the
+#    body's near face y_min, written in k = 1/n so that k = 0 is exactly the
+#    orthographic (uniform) map:  t = y - y_min,  w = 1 + k t,  s = t (k + 1/d) / w,
+#    x' = (x - x_c) / w,  z' = z / w   (d = the body's extent along y; s in [0, 1]);
+# 4. an orthographic fit of the warped points to the unit cube (x' -> u, s -> v,
+#    z' -> depth).
+#
+# The light stays a parallel light through W (its direction is parallel to W's near
+# plane), so the map's depth is ordered along every light ray and polygon offset keeps
+# its meaning. n_opt = (z_n + sqrt(z_n (z_n + d sin gamma))) / sin gamma (Wimmer et al.
+# eq. 7 with z_f = z_n + d sin gamma), i.e. k = sin gamma / (z_n + sqrt(...)): k -> 0
+# continuously as the view turns parallel to the light, where the warp is uniform.
+
+#: |view direction projected onto the shadow plane| below which the projection is
+#: taken as zero (view parallel to the light): the frame's up then comes from the
+#: camera's own up vector.
+PARALLEL_EPS = 1e-12
+
+
+def lispsm_n_opt(z_n: float, d: float, sin_gamma: float) -> float:
+    """Wimmer et al.'s optimal warp parameter n (inf when sin_gamma == 0)."""
+    k = lispsm_k_opt(z_n, d, sin_gamma)
+    return float("inf") if k == 0.0 else 1.0 / k
+
+
+def lispsm_k_opt(z_n: float, d: float, sin_gamma: float) -> float:
+    """1 / n_opt = sin(gamma) / (z_n + sqrt(z_n (z_n + d sin gamma))); 0 at sin(gamma) = 0.
+    Finite and continuous for every sin_gamma >= 0."""
+    sg = max(float(sin_gamma), 0.0)
+    return sg / (z_n + np.sqrt(z_n * (z_n + max(d, 0.0) * sg)))
+
+
+def lispsm_warp(y_min: float, d: float, x_c: float, k: float) -> np.ndarray:
+    """The warp W of a LiSPSM map as a 4x4 projective matrix acting on light-frame
+    points (x, y, z, 1): x_h = x - x_c, s_h = (y - y_min)(k + 1/d), z_h = z,
+    w = 1 + k (y - y_min). k = 1/n (0: the identity up to the s scaling)."""
+    d = max(float(d), 1e-300)
+    c = k + 1.0 / d
+    return np.array(
+        [
+            [1.0, 0.0, 0.0, -x_c],
+            [0.0, c, 0.0, -c * y_min],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, k, 0.0, 1.0 - k * y_min],
+        ]
+    )
+
+
+def _projective_jacobian(m: np.ndarray, point: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """d/dt of project(m, point + t direction) at t = 0, (3,)."""
+    c = transform_points(m, point)
+    dc = np.asarray(direction, np.float64) @ m[:, :3].T
+    return (dc[:3] * c[3] - c[:3] * dc[3]) / c[3] ** 2
+
+
+def _camera_up(view: View) -> np.ndarray:
+    up = view.to_world[:3, 1].astype(np.float64)
+    return up / np.linalg.norm(up)
+
+
+def _lispsm_fit(
+    pre: np.ndarray, l: np.ndarray, body_q: np.ndarray, top_q: np.ndarray, ref_q: np.ndarray, v_q: np.ndarray,
+    fallback_up_q: np.ndarray, z_n: float, n_override: float | None,
+) -> tuple[np.ndarray, np.ndarray, float, float, dict]:
+    """Steps 1-4 in directional space Q. pre: scene -> Q (4x4); l: unit light direction
+    in Q; body_q: body vertices in Q; top_q: (3,) a point on the caster range's end
+    nearest to the light (a plane perpendicular to l); ref_q: the reference point (the
+    view's near-plane centre) in Q; v_q: the view direction's image in Q at ref_q
+    (unnormalised; its length is the local scale of Q, scene units -> Q units); z_n:
+    the near distance of the view volume (scene units). n_override: n in scene units.
+    Returns (R, F @ W, near, far, params): the clip matrix is F @ W @ R @ pre, R the
+    rigid light frame in Q, F the orthographic fit; near/far are F's depth planes."""
+    scale_q = float(np.linalg.norm(v_q))
+    v_u = v_q / np.linalg.norm(v_q)
+    perp = v_u - np.dot(v_u, l) * l
+    sin_gamma = float(np.linalg.norm(perp))
+    if sin_gamma > PARALLEL_EPS:
+        up = perp / sin_gamma
+    else:  # view parallel to the light: any up in the shadow plane; take the camera's
+        up = fallback_up_q - np.dot(fallback_up_q, l) * l
+        if np.linalg.norm(up) < PARALLEL_EPS:
+            up = stable_up(l) - np.dot(stable_up(l), l) * l
+        up /= np.linalg.norm(up)
+    sin_gamma = min(sin_gamma, 1.0)
+    r = look_at(ref_q, ref_q + l, up)  # rows: x, y = up, z = -l; origin at the reference point
+    b = transform_points(r, body_q)[:, :3]
+    z_top = float(transform_points(r, top_q)[2])
+    y_min, y_max = float(b[:, 1].min()), float(b[:, 1].max())
+    d = max(y_max - y_min, 1e-12 * max(1.0, abs(y_min)))
+    z_n_q = z_n * scale_q
+    k_opt = lispsm_k_opt(z_n_q, d, sin_gamma)
+    k = k_opt if n_override is None else 1.0 / (n_override * scale_q)
+    warp = lispsm_warp(y_min, d, 0.0, k)  # x_c = 0: the reference point's x (the view axis)
+    prism = np.concatenate([b, np.column_stack([b[:, :2], np.full(len(b), max(z_top, float(b[:, 2].max())))])])
+    wp = project(warp, prism)
+    lo, hi = wp.min(axis=0), wp.max(axis=0)
+    x0, x1 = _grow(lo[0], hi[0])
+    y0, y1 = _grow(lo[1], hi[1])
+    near, far = _grow(-hi[2], -lo[2])
+    fit_warp = orthographic(x0, x1, y0, y1, near, far) @ warp
+    gamma = float(np.degrees(np.arcsin(sin_gamma)))
+    params = {
+        "n": (float("inf") if k == 0.0 else 1.0 / (k * scale_q)),
+        "n_opt": (float("inf") if k_opt == 0.0 else 1.0 / (k_opt * scale_q)),
+        "gamma_deg": gamma, "z_n": float(z_n), "d": float(d / scale_q),
+    }
+    return r, fit_warp, near, far, params
+
+
+def lispsm_directional(
+    light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray], near: float | None = None, far: float | None = None,
+    *, n: float | None = None,
+) -> LightSpace:
+    """LiSPSM map of a directional light for the view between eye depths near..far
+    (default: the visible depth range; a cascade passes its slice). n: override of the
+    warp parameter (scene units). The light view is the frame R (scene -> light eye,
+    +y = projected view direction); proj = fit @ W (its w = 1 + k t)."""
+    if light.kind != "directional":
+        raise InputError(f"light {light.index} ({light.name}): expected a directional light, got {light.kind}")
+    l = np.asarray(light.direction, np.float64)
+    l = l / np.linalg.norm(l)
+    rng = visible_depth_range(view, bounds) or (view.near, view.far)
+    near = rng[0] if near is None else near
+    far = rng[1] if far is None else far
+    body = view_body(view, bounds, near, far)
+    if len(body) == 0:
+        body = view_frustum_corners(view, near, far)
+    corners = box_corners(*bounds)
+    top = corners[int(np.argmin(corners @ l))]  # the bounds corner nearest to the light
+    ref = view.eye + near * view.forward
+    r, fit_warp, zn, zf, params = _lispsm_fit(np.eye(4), l, body, top, ref, view.forward, _camera_up(view), near, n)
+    return LightSpace("lispsm", r, fit_warp, zn, zf, ref, l, params=params)
+
+
+def lispsm_spot(
+    light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray], near: float | None = None, far: float | None = None,
+    *, n: float | None = None,
+) -> LightSpace:
+    """LiSPSM map of a spot light, in the spot's post-perspective space Q (its clip space
+    after the divide, where the light travels along +z). The body is clipped to the
+    spot's frustum as well; the view direction's image in Q is the projective map's
+    derivative at the view's near-plane centre (or, when that point is not in front of
+    the spot, at the body vertex nearest to the eye), and its length converts z_n and
+    n from scene units to Q units there (a local linearisation: Q is not metric). The
+    shadow pass keeps only casters in front of the spot (`clip_plane`)."""
+    base = spot_light_space(light, bounds)
+    pre = base.proj @ base.view
+    rng = visible_depth_range(view, bounds) or (view.near, view.far)
+    near = rng[0] if near is None else near
+    far = rng[1] if far is None else far
+    body = view_body(view, bounds, near, far, extra_planes=clip_planes(pre))
+    if len(body) == 0:  # the spot does not reach the visible body: an empty map is fine
+        return base
+    ref = view.eye + near * view.forward
+    w_ref = transform_points(pre, ref)[3]
+    if not w_ref > base.near * 1e-3 or np.any(np.abs(project(pre, ref)[:2]) > 1.0):
+        depth = (body - view.eye) @ view.forward
+        ref = body[int(np.argmin(depth))]
+    v_q = _projective_jacobian(pre, ref, view.forward)
+    ref_q = project(pre, ref)
+    body_q = project(pre, body)
+    l = np.array([0.0, 0.0, 1.0])
+    up_q = _projective_jacobian(pre, ref, _camera_up(view))
+    r, fit_warp, _, _, params = _lispsm_fit(pre, l, body_q, np.array([0.0, 0.0, -1.0]), ref_q, v_q, up_q, near, n)
+    proj = fit_warp @ r @ base.proj
+    plane = base.view[2] * -1.0  # -z_eye >= 0: in front of the spot
+    return LightSpace("lispsm", base.view, proj, base.near, base.far, base.origin, base.direction, base.cutoff_deg,
+                      clip_plane=plane, params=params)
+
+
+def lispsm_light_space(light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray], near: float | None = None,
+                       far: float | None = None, *, n: float | None = None) -> LightSpace:
+    """LiSPSM map of a directional or spot light (see `lispsm_directional`, `lispsm_spot`)."""
+    if light.kind == "directional":
+        return lispsm_directional(light, view, bounds, near, far, n=n)
+    if light.kind == "spot":
+        return lispsm_spot(light, view, bounds, near, far, n=n)
+    raise InputError(f"light {light.index} ({light.name}): LiSPSM needs a directional or spot light, got {light.kind}")
+
+
+def lispsm_cascade_light_spaces(
+    light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray], count: int, split_lambda: float, *, n: float | None = None,
+) -> tuple[list[LightSpace], np.ndarray]:
+    """LiSPSM inside each PSSM split: one warped map per slice, each with its own z_n
+    (the slice's near distance), body and n_opt. n: one override for every slice."""
+    if light.kind != "directional":
+        raise InputError(f"light {light.index} ({light.name}): cascades need a directional light, got {light.kind}")
+    rng = visible_depth_range(view, bounds) or (view.near, view.far)
+    splits = pssm_splits(rng[0], rng[1], count, split_lambda)
+    return [lispsm_directional(light, view, bounds, a, b, n=n) for a, b in zip(splits[:-1], splits[1:])], splits
+
+
 # --- one entry point ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class MapSet:
+    """The maps of one (light, view, method) and how a receiver picks its map.
+
+    select: 'single' (map 0), 'cube' (the major axis of receiver - light: GL face order),
+    or 'cascade' (the receiver's view-axis depth dot(p - eye, forward) against
+    `splits`: map i serves depths in [splits[i], splits[i + 1]), clamped to the first
+    and last map). splits: (count + 1,) for 'cascade', else None."""
+
+    spaces: list
+    select: str = "single"
+    splits: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.spaces)
+
+
+def cascade_of(splits: np.ndarray, depths: np.ndarray) -> np.ndarray:
+    """Cascade index of view-axis depths (twin of the GLSL `map_of` with CASCADES):
+    the number of inner splits <= depth, (...,) int64."""
+    inner = np.asarray(splits, np.float64)[1:-1]
+    return np.sum(np.asarray(depths, np.float64)[..., None] >= inner, axis=-1).astype(np.int64)
+
+
+def map_set(
+    light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray], method: str = "uniform", *, cascades: int = 4,
+    split_lambda: float = 0.75, lispsm_n: float | None = None, snap_resolution: int | None = None,
+) -> MapSet:
+    """The maps for a shadow-map method (config.SHADOW_METHODS):
+
+    - point light: six cube faces, whatever the method;
+    - 'uniform': one perspective map (spot) or one orthographic fit (directional);
+    - 'lispsm': one LiSPSM map (spot or directional);
+    - 'pssm': `cascades` orthographic maps (directional only), optional texel snapping;
+    - 'lispsm-pssm': one LiSPSM map per cascade (directional only).
+    A spot light has no cascades (its map already ends at the scene bounds): pssm gives
+    InputError for it."""
+    if light.kind == "point":
+        return MapSet(cube_light_spaces(light, bounds), "cube")
+    if light.kind not in ("spot", "directional"):
+        raise InputError(f"light {light.index} ({light.name}): unsupported light kind {light.kind!r}")
+    if method == "uniform":
+        if light.kind == "spot":
+            return MapSet([spot_light_space(light, bounds)])
+        return MapSet([directional_light_space(light, view, bounds, snap_resolution=snap_resolution)])
+    if method == "lispsm":
+        return MapSet([lispsm_light_space(light, view, bounds, n=lispsm_n)])
+    if method in ("pssm", "lispsm-pssm"):
+        if light.kind != "directional":
+            raise InputError(f"--method {method}: cascades need a directional light (light {light.index} is a {light.kind} light)")
+        if method == "pssm":
+            spaces, splits = cascade_light_spaces(light, view, bounds, cascades, split_lambda, snap_resolution=snap_resolution)
+        else:
+            spaces, splits = lispsm_cascade_light_spaces(light, view, bounds, cascades, split_lambda, n=lispsm_n)
+        return MapSet(spaces, "cascade", splits)
+    raise InputError(f"--method {method}: unknown method")
 
 
 def light_spaces(light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray]) -> list[LightSpace]:

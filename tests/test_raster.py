@@ -449,11 +449,13 @@ def test_point_light_uses_six_faces(gl):
     assert np.all((sr.texel[ev] >= 0) & (sr.texel[ev] <= 512))
 
 
-def test_unimplemented_method_is_input_error(gl):
+def test_cascades_for_a_spot_light_are_input_error(gl):
+    # Cascades split a directional light's map; a spot light has none (lightspace.map_set).
     view = perspective_view(32, 24)
     with RasterScene(gl, box_scene(view)) as rs:
-        with pytest.raises(InputError):
-            rs.shadow(view, SUN, ShadowConfig(method="lispsm"))
+        for method in ("pssm", "lispsm-pssm"):
+            with pytest.raises(InputError):
+                rs.shadow(view, SPOT, ShadowConfig(method=method))
 
 
 def test_raster_scene_releases_its_objects(gl):

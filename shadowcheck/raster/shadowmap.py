@@ -22,13 +22,19 @@ GL window depth of the map, in [0, 1]):
   receiver's own plane (exact where a surface shadows itself, i.e. for acne) in
   float64 (`lightspace.plane_depth_slope`), and r is *measured* once per context
   (`polygon_offset_unit`; llvmpipe's Z24: 2^-23, most GPUs: 2^-24).
-- bias_normal: the lookup position is q = p + n * bias_normal * texel_world(p) *
-  sin(angle(n, l)); its depth part is depth(p) - depth(q).
+- bias_normal: the lookup position is q = p + n * delta, delta = bias_normal *
+  texel_world(p) * sin(angle(n, l)). q lies delta / cos(angle(n, l)) in front of the
+  receiver's plane along the light ray through it (at p' = that ray's point on the
+  plane), so its depth part is depth(p') - depth(q): bias_normal * texel *
+  tan(angle) in scene units, the normal offset's well-known slope-scaled effect.
 - bias_world: the compared depth is depth(q) - bias_world * depth_per_world(q).
 
-So the compare is  stored(texel(q)) >= depth(p) - bias, with
-bias = o + (depth(p) - depth(q)) + bias_world * depth_per_world(q); bias_world
-(the field) = bias / depth_per_world(p).
+So the compare is  stored(texel(q)) >= depth(p') - bias, with depth(p') the
+receiver's own plane at the lookup texel (= depth(p) without normal offset) and
+bias = o + (depth(p') - depth(q)) + bias_world * depth_per_world(q); bias_world
+(the field) = bias / depth_per_world(p). A hard lookup on a lone plane is
+therefore shadowed exactly where bias < dz/dtexel . (texel(q) - texel centre)
+(tests/test_techniques.py checks that per pixel for every kind).
 
 receiver_plane (pcf only): each tap compares with the reference moved along the
 receiver's own plane, ref + dot(dz/dtexel, tap offset) (Isidoro 2006); that is
@@ -56,6 +62,14 @@ from shadowcheck.errors import InputError
 from shadowcheck.raster.gbuffer import gl_matrix, set_uniform
 from shadowcheck.raster.readback import read_texture, to_gl_rows
 from shadowcheck.scene import Light, View
+
+#: cos(angle(n, l)) is clamped at 1 / _MAX_SLOPE when the normal offset's depth is
+#: reported (a receiver the light grazes would otherwise get an infinite bias).
+_MAX_SLOPE = 1.0e3
+#: glEnable target of the shadow pass's user clip plane (gl_ClipDistance[0]).
+GL_CLIP_DISTANCE0 = 0x3000
+#: A clip plane that keeps every caster.
+_KEEP_ALL = (0.0, 0.0, 0.0, 1.0)
 
 #: Polygon-offset units used to measure r (large, so the 24-bit quantisation of the
 #: readback is negligible).
@@ -98,6 +112,16 @@ def polygon_offset_unit(gl) -> float:
     return r
 
 
+def _set_array(program, name: str, values: np.ndarray) -> None:
+    """Set a float uniform array, of which the compiler may have kept only a prefix
+    (GLSL drops unused trailing elements)."""
+    try:
+        member = program[name]
+    except KeyError:
+        return
+    member.write(np.ascontiguousarray(values[: member.array_length]).tobytes())
+
+
 def atlas_layout(count: int, resolution: int) -> tuple[list[tuple[int, int]], tuple[int, int]]:
     """Tile origins (texels) and atlas size for `count` square maps of `resolution`:
     ceil(sqrt(count)) columns (a cube: 3 x 2)."""
@@ -117,18 +141,16 @@ class ShadowRenderer:
 
     # --- which maps -------------------------------------------------------------------
 
+    def maps(self, view: View, light: Light, config: ShadowConfig) -> ls.MapSet:
+        """The maps of (view, light, config) and how receivers pick theirs (`lightspace.map_set`)."""
+        snap = config.resolution if config.snap_texels else None
+        return ls.map_set(
+            light, view, self.rs.scene.bounds(), config.method, cascades=config.cascades, split_lambda=config.split_lambda,
+            lispsm_n=config.lispsm_n, snap_resolution=snap,
+        )
+
     def light_spaces(self, view: View, light: Light, config: ShadowConfig) -> list[ls.LightSpace]:
-        bounds = self.rs.scene.bounds()
-        if light.kind == "point":
-            return ls.cube_light_spaces(light, bounds)
-        if config.method != "uniform":
-            raise InputError(f"--method {config.method}: not implemented yet in the raster (use uniform)")
-        if light.kind == "spot":
-            return [ls.spot_light_space(light, bounds)]
-        if light.kind == "directional":
-            snap = config.resolution if config.snap_texels else None
-            return [ls.directional_light_space(light, view, bounds, snap_resolution=snap)]
-        raise InputError(f"light {light.index} ({light.name}): unsupported light kind {light.kind!r}")
+        return list(self.maps(view, light, config).spaces)
 
     # --- the two passes -----------------------------------------------------------------
 
@@ -140,7 +162,8 @@ class ShadowRenderer:
         import moderngl
 
         gl, ctx = self.gl, self.gl.ctx
-        spaces = self.light_spaces(view, light, config)
+        maps = self.maps(view, light, config)
+        spaces = maps.spaces
         timings: dict[str, float] = {}
         if gbuffer is None:
             gbuffer = self.rs.gbuffer(view)
@@ -170,12 +193,16 @@ class ShadowRenderer:
             with gl.measure(timings, "shadow"):
                 fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
                 ctx.polygon_offset = (config.bias_slope, config.bias_constant)
+                ctx.enable_direct(GL_CLIP_DISTANCE0)
                 for space, (tx, ty) in zip(spaces, tiles):
                     ctx.viewport = (tx, ty, res, res)
                     ctx.scissor = (tx, ty, res, res)
                     if vao is not None:
                         prog["u_view_proj"].write(gl_matrix(space.view_proj))
+                        plane = _KEEP_ALL if space.clip_plane is None else np.asarray(space.clip_plane, np.float64)
+                        set_uniform(prog, "u_clip", tuple(float(x) for x in plane))
                         vao.render(moderngl.TRIANGLES)
+                ctx.disable_direct(GL_CLIP_DISTANCE0)
                 ctx.polygon_offset = (0.0, 0.0)
                 ctx.scissor = None
             gl.check_error("shadow pass")
@@ -203,6 +230,8 @@ class ShadowRenderer:
                 {"spot": "LIGHT_SPOT", "directional": "LIGHT_DIRECTIONAL", "point": "LIGHT_POINT"}[light.kind]: None,
                 "MAP_COUNT": len(spaces),
             }
+            if maps.select == "cascade":
+                defines["CASCADES"] = None
             if config.filter == "pcf":
                 defines.update(FILTER_PCF=None, PCF_SIZE=config.pcf_size)
                 if config.receiver_plane:
@@ -222,6 +251,10 @@ class ShadowRenderer:
             set_uniform(rprog, "u_cos_cutoff", float(np.cos(np.radians(light.cutoff_deg))))
             set_uniform(rprog, "u_bias_world", float(config.bias_world))
             set_uniform(rprog, "u_bias_normal", float(config.bias_normal))
+            if maps.select == "cascade":
+                _set_array(rprog, "u_splits", np.asarray(maps.splits, np.float32))
+                set_uniform(rprog, "u_eye", tuple(float(x) for x in view.eye))
+                set_uniform(rprog, "u_forward", tuple(float(x) for x in view.forward))
             pos_t.use(0)
             nrm_t.use(1)
             cmp_s.use(2)
@@ -238,11 +271,12 @@ class ShadowRenderer:
             ids = read_texture(ids_t)
             gl.check_error("resolve pass")
 
-        return self._report(view, light, config, spaces, gbuffer, main, ids, r_unit, timings)
+        return self._report(view, light, config, maps, gbuffer, main, ids, r_unit, timings)
 
     # --- float64 report --------------------------------------------------------------------
 
-    def _report(self, view, light, config, spaces, gbuffer, main, ids, r_unit, timings) -> ShadowRaster:
+    def _report(self, view, light, config, maps, gbuffer, main, ids, r_unit, timings) -> ShadowRaster:
+        spaces = maps.spaces
         h, w = gbuffer.shape
         state = ids[..., 0].astype(np.uint8)
         ev = (state == LIT) | (state == SHADOWED)
@@ -275,20 +309,31 @@ class ShadowRenderer:
                 out[sel] = fn(spaces[k].texture_matrix, *(a[sel] for a in arrays))
             return out
 
-        kp = ls.cube_face_of(p - lpos) if light.kind == "point" else np.zeros(len(p), np.int64)
+        if maps.select == "cube":
+            kp = ls.cube_face_of(p - lpos)
+        elif maps.select == "cascade":
+            kp = ls.cascade_of(maps.splits, (p - view.eye) @ view.forward)
+        else:
+            kp = np.zeros(len(p), np.int64)
         dp = dir_at(p)
         cos_nl = np.einsum("ij,ij->i", n, -dp)
         sin_nl = np.sqrt(np.maximum(0.0, 1.0 - cos_nl**2))
         tw = per_map(lambda t, a, b: ls.texel_world_size(t, res, a, b), kp, p, dp)
-        q = p + n * (config.bias_normal * tw * sin_nl)[:, None]
+        delta = config.bias_normal * tw * sin_nl
+        q = p + n * delta[:, None]
         dq = dir_at(q)
+        # The receiver's plane on the light ray through q (p' = q + t dq): its depth at the
+        # lookup texel. q lies delta / cos in front of it along the ray.
+        cos_q = np.maximum(np.einsum("ij,ij->i", n, -dq), 1.0 / _MAX_SLOPE)
+        p_plane = q + dq * (delta / cos_q)[:, None]
         depth_p = per_map(lambda t, a: ls.map_coords(t, a)[:, 2], kq, p)
         depth_q = per_map(lambda t, a: ls.map_coords(t, a)[:, 2], kq, q)
+        depth_plane = per_map(lambda t, a: ls.map_coords(t, a)[:, 2], kq, p_plane) if config.bias_normal else depth_q
         dpw_p = per_map(ls.depth_derivative, kq, p, dp)
         dpw_q = per_map(ls.depth_derivative, kq, q, dq)
         slope = per_map(lambda t, a, b: ls.plane_depth_slope(t, res, a, b), kq, p, n)
         offset = config.bias_slope * slope + config.bias_constant * r_unit
-        bias = offset + (depth_p - depth_q) + config.bias_world * dpw_q
+        bias = offset + (depth_plane - depth_q) + config.bias_world * dpw_q
         with np.errstate(divide="ignore", invalid="ignore"):
             bias_world = bias / dpw_p
 

@@ -2,7 +2,8 @@
 // Resolve pass in the camera's view: per pixel, light state and shadow-map visibility.
 // Variants (injected #defines): LIGHT_SPOT | LIGHT_DIRECTIONAL | LIGHT_POINT,
 // FILTER_PCF with PCF_SIZE, RECEIVER_PLANE (per-tap reference depth on the receiver's
-// plane), MAP_COUNT (1, or 6 cube faces in a 3 x 2 atlas).
+// plane), MAP_COUNT (1, 6 cube faces in a 3 x 2 atlas, or 1..8 cascades), CASCADES
+// (directional: the map is picked by the receiver's view-axis depth against u_splits).
 #pragma include "common.glsl"
 
 uniform sampler2D u_position;     // xyz scene frame, w = 1 where covered (row 0 = GL bottom)
@@ -20,13 +21,26 @@ uniform vec3 u_light_dir;         // direction the light travels (spot axis, dir
 uniform float u_cos_cutoff;
 uniform float u_bias_world;       // scene units along the light ray
 uniform float u_bias_normal;      // texels at the receiver, times sin(angle(n, l))
+#ifdef CASCADES
+uniform float u_splits[MAP_COUNT + 1];  // view-axis depths: cascade i serves [splits[i], splits[i + 1])
+uniform vec3 u_eye;
+uniform vec3 u_forward;               // unit view axis: depth = dot(p - eye, forward)
+#endif
 
 layout(location = 0) out vec4 o_main;  // visibility, texel.x, texel.y, occluder depth
 layout(location = 1) out ivec4 o_ids;  // state, occluder shape + 1, map index + 1, 0
 
+// Which map serves p. Twins: lightspace.cube_face_of, lightspace.cascade_of.
 int map_of(vec3 p) {
-#ifdef LIGHT_POINT
+#if defined(LIGHT_POINT)
     return cube_face(p - u_light_pos);
+#elif defined(CASCADES)
+    float z = dot(p - u_eye, u_forward);
+    int k = 0;
+    for (int i = 1; i < MAP_COUNT; ++i) {
+        if (z >= u_splits[i]) k = i;
+    }
+    return k;
 #else
     return 0;
 #endif
