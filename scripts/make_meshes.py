@@ -47,6 +47,50 @@ def stairs(steps=6, width=1.0, rise=0.12, run=0.2):
     return np.concatenate(verts), np.concatenate(faces)
 
 
+def sliver_floor(half=4.0, per_side=256, collinear=64, repeated=32):
+    """Hard case (scenes/hard/degenerate.xml): the square [-half, half]^2 at y = 0 as a fan
+    of 4 * per_side sliver triangles around its centre (apex angle 90/per_side degrees),
+    plus `collinear` exactly zero-area triangles (three consecutive perimeter vertices on
+    one side) and `repeated` triangles with a repeated vertex. Normal +y."""
+    t = np.linspace(-half, half, per_side + 1)[:-1]
+    sides = [
+        np.stack([t, np.zeros_like(t), np.full_like(t, half)], -1),  # z = +half, x rising
+        np.stack([np.full_like(t, half), np.zeros_like(t), -t], -1),  # x = +half, z falling
+        np.stack([-t, np.zeros_like(t), np.full_like(t, -half)], -1),  # z = -half, x falling
+        np.stack([np.full_like(t, -half), np.zeros_like(t), t], -1),  # x = -half, z rising
+    ]
+    rim = np.concatenate(sides)
+    verts = np.concatenate([np.zeros((1, 3)), rim])
+    n = len(rim)
+    k = np.arange(n)
+    fan = np.stack([np.zeros(n, int), 1 + (k + 1) % n, 1 + k], -1)
+    side = np.arange(collinear) % 4 * per_side + np.arange(collinear) // 4 * 3  # three vertices on one side
+    flat = np.stack([1 + side, 1 + side + 1, 1 + side + 2], -1)
+    rep = np.stack([np.zeros(repeated, int), np.zeros(repeated, int), 1 + np.arange(repeated) * 7], -1)
+    return verts.astype(np.float32), np.concatenate([fan, flat, rep]).astype(np.int32)
+
+
+def sliver_fan(centre=(0.5, 1.0, 0.0), radius=0.6, segments=512, needles=8):
+    """Hard case: a disk standing in the plane z = centre z made of `segments` fan slivers
+    (every shadow ray through its middle meets hundreds of shared edges), a few repeated-
+    vertex triangles, and `needles` triangles 3 units long and 1e-4 wide beside it."""
+    c = np.asarray(centre, np.float64)
+    phi = 2 * np.pi * np.arange(segments) / segments
+    rim = c + radius * np.stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)], -1)
+    verts = [c[None], rim]
+    k = np.arange(segments)
+    faces = [np.stack([np.zeros(segments, int), 1 + k, 1 + (k + 1) % segments], -1)]
+    faces.append(np.stack([np.zeros(4, int), 1 + 4 * np.arange(4), 1 + 4 * np.arange(4)], -1))  # repeated vertex
+    base = 1 + segments
+    for j in range(needles):
+        y = 0.4 + 0.15 * j
+        z = -1.5 - 0.1 * j
+        verts.append(np.array([[-2.5, y, z], [0.5, y, z], [-1.0, y + 1e-4, z]]))
+        faces.append(np.array([[base, base + 1, base + 2]]))
+        base += 3
+    return np.concatenate(verts).astype(np.float32), np.concatenate(faces).astype(np.int32)
+
+
 def write_ply(path: Path, verts: np.ndarray, faces: np.ndarray) -> None:
     """Binary little-endian PLY with float vertices and uchar/int face lists."""
     header = (
@@ -65,7 +109,9 @@ def main() -> int:
     OUT.mkdir(parents=True, exist_ok=True)
     write_ply(OUT / "torus.ply", *torus())
     write_ply(OUT / "stairs.ply", *stairs())
-    print(f"wrote {OUT / 'torus.ply'} and {OUT / 'stairs.ply'}")
+    write_ply(OUT / "sliver_floor.ply", *sliver_floor())
+    write_ply(OUT / "sliver_fan.ply", *sliver_fan())
+    print(f"wrote torus.ply, stairs.ply, sliver_floor.ply and sliver_fan.ply to {OUT}")
     return 0
 
 
