@@ -7,10 +7,14 @@ Use it as a context manager: the Mitsuba scene and its acceleration structure
 are released on exit.
 
 Self-intersection of shadow rays is handled without Mitsuba's `spawn_ray`
-(whose offset grows with |p|): the origin moves off the surface along the
-normal, on the light's side, by `epsilon = SHADOW_RAY_OFFSET_REL * scale`,
-where `scale` is the scene's size (see `TruthScene.scale`); point/spot rays end
-`epsilon` short of the light.
+(whose offset grows with |p|) and without a scene-size offset (which hides
+small occluders in large scenes): the origin moves a few float32 ulps of |p|
+off the surface, and hits on triangles whose plane passes through the receiver
+(within float32 error) are discarded exactly, in float64, and the ray goes on
+(see `TruthScene._shadow_hits`); point/spot rays end 1e-6 of their length short
+of the light. Secondary rays of other tracers (AO) use `offset_origins`, which
+moves them by `epsilon = SHADOW_RAY_OFFSET_REL * scale` (`TruthScene.scale`:
+the scene's size).
 
 Known limitation: Mitsuba 3.9 builds its Embree scene with RTC_SCENE_FLAG_NONE
 (not Embree's robust mode) and does not let us change that, so on the CPU a
@@ -50,6 +54,28 @@ from shadowcheck.scene import Light, Scene, View
 # over the worst case and still hides only occluders closer than 1e-5 * scale
 # (0.3 mm in a 30 m scene; Mitsuba's spawn_ray offset is ~1e-3 at |p| = 10).
 SHADOW_RAY_OFFSET_REL = 1e-5
+
+# Shadow rays (`TruthScene.light`) do not use that offset: a scene-size offset
+# hides real occluders in scenes whose extent dwarfs their details (a 10 km
+# ground with a 30 cm box: 0.14 units, half of the box's contact shadow was
+# lost). They start SHADOW_RAY_BASE_ULPS float32 half-ulps of |p| off the
+# surface (just enough to stay on the light's side of the receiver's own plane
+# after float32 rounding), and a hit on a triangle whose plane passes within
+# SHADOW_RAY_PLANE_ULPS half-ulps of the receiver (its own triangle, a coplanar
+# neighbour, the face it rests on) is discarded in float64 and the ray goes on
+# from just past it (a line leaving a plane cannot meet that plane again: such a
+# hit is float32 error, never an occluder). At most SHADOW_RAY_MAX_SKIPS skips.
+# Measured (llvm_ad_rgb; the sweep above with 2-triangle rectangles and 256-slice
+# fans of size 5 and 5000 at the origin, 1e4 and 1e5, not re-centred): no acne;
+# on every scene of scenes/hard/ the same states as a 1e-8 * scale offset (one
+# pixel of 29 000 differs), where the old 1e-5 * scale offset lost 81 of the 168
+# shadowed pixels of scenes/hard/extreme_depth.xml.
+SHADOW_RAY_BASE_ULPS = 8.0
+SHADOW_RAY_PLANE_ULPS = 16.0
+SHADOW_RAY_MAX_SKIPS = 8
+# Rays to point and spot lights end this fraction of their length short of the light.
+SHADOW_RAY_END_REL = 1e-6
+_HALF_ULP = 2.0**-24  # float32 rounding error bound relative to |x|
 
 # Leak repair: distance between a suspect ray and its re-traced twin, relative to
 # the scene scale (16 ulps of float32 coordinates of the scene's size; far below
@@ -256,6 +282,44 @@ class TruthScene:
         (which must point to the side the rays leave towards). float64 (..., 3)."""
         return np.asarray(positions, np.float64) + self.epsilon * np.asarray(normals, np.float64)
 
+    def _shadow_hits(self, receivers: np.ndarray, o: np.ndarray, d: np.ndarray, maxt: np.ndarray) -> RayHits:
+        """Closest occluders of shadow rays o + t d, t in (0, maxt), ignoring hits on
+        triangles whose plane passes within SHADOW_RAY_PLANE_ULPS of the ray's
+        receiver (float32 error on the receiver's own or a coplanar surface): such a
+        ray is traced on from just past the hit. t is measured from o."""
+        t_out = np.full(len(o), np.inf, np.float32)
+        prim_out = np.full(len(o), -1, np.int64)
+        uv_out = np.zeros((len(o), 2), np.float32)
+        start = np.zeros(len(o))  # distance already travelled along d
+        active = np.arange(len(o))
+        for k in range(SHADOW_RAY_MAX_SKIPS + 1):
+            oa = o[active] + start[active, None] * d[active]
+            hits = self.intersect(oa, d[active], np.maximum(maxt[active] - start[active], 0.0))
+            h = hits.hit & (maxt[active] > start[active])
+            spurious = h & self._through_receiver(receivers[active], hits.prim)
+            real = h & ~spurious
+            idx = active[real]
+            t_out[idx] = start[idx] + hits.t[real]
+            prim_out[idx] = hits.prim[real]
+            uv_out[idx] = hits.uv[real]
+            if not spurious.any() or k == SHADOW_RAY_MAX_SKIPS:
+                break
+            # Go on from just past the discarded hit (a step that grows, so float32
+            # rounding of the new origin cannot stall the ray).
+            step = (2.0**k) * _HALF_ULP * np.abs(oa[spurious]).max(axis=-1)
+            active = active[spurious]
+            start[active] += np.maximum(hits.t[spurious].astype(np.float64), step)
+        return RayHits(t_out, prim_out, uv_out)
+
+    def _through_receiver(self, receivers: np.ndarray, prim: np.ndarray) -> np.ndarray:
+        """(N,) bool: does triangle prim[i] (>= 0) lie in a plane through receivers[i],
+        within SHADOW_RAY_PLANE_ULPS float32 half-ulps of the larger of their coordinates?"""
+        prim = np.maximum(prim, 0)
+        tri = self.triangles[prim]
+        off_plane = np.abs(np.einsum("ij,ij->i", self.face_normals[prim], receivers - tri[:, 0].astype(np.float64)))
+        reach = np.maximum(np.abs(tri).max(axis=(1, 2)), np.abs(receivers).max(axis=-1))
+        return off_plane <= SHADOW_RAY_PLANE_ULPS * _HALF_ULP * reach
+
     def _nudged(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """Origins moved by LEAK_NUDGE_REL * scale perpendicular to their rays."""
         d = np.asarray(directions, np.float64)
@@ -365,23 +429,29 @@ class TruthScene:
         trace = ~facing & ~outside
         if trace.any():
             pt = p[trace]
-            o = self.offset_origins(pt, n[trace])
+            o = pt + (SHADOW_RAY_BASE_ULPS * _HALF_ULP * np.abs(pt).max(axis=-1))[:, None] * n[trace]
             if light.kind == "directional":
-                d = to_light[trace]
+                d = np.ascontiguousarray(to_light[trace])
                 maxt = np.full(len(o), 2.0 * self.scale + 1.0)
             else:
                 d = np.asarray(light.position, np.float64) - o
                 length = np.linalg.norm(d, axis=-1)
                 d = d / length[:, None]
-                maxt = np.maximum(length - self.epsilon, 0.0)
-            hits = self.intersect(o, d, maxt)
+                maxt = length * (1.0 - SHADOW_RAY_END_REL)
+            hits = self._shadow_hits(pt, o, d, maxt)
             # Leak repair on pixels whose lit/shadowed answer differs from a neighbour's.
             blocked_img = np.zeros(shape, bool)
             traced_img = np.zeros(shape, bool)
             traced_img[np.flatnonzero(cov.reshape(-1))[trace] // shape[1], np.flatnonzero(cov.reshape(-1))[trace] % shape[1]] = True
             blocked_img[traced_img] = hits.hit
             suspect_img = traced_img & _differs_from_a_neighbour(blocked_img, traced_img)
-            hits = self._repair_leaks(o, d, maxt, hits, suspect_img[traced_img])
+            repaired = self._repair_leaks(o, d, maxt, hits, suspect_img[traced_img])
+            changed = (repaired.prim != hits.prim) & repaired.hit
+            keep = changed & ~self._through_receiver(pt, repaired.prim)  # a mended hit is an occluder, never the receiver's plane
+            if changed.any():
+                t, prim, uv = hits.t.copy(), hits.prim.copy(), hits.uv.copy()
+                t[keep], prim[keep], uv[keep] = repaired.t[keep], repaired.prim[keep], repaired.uv[keep]
+                hits = RayHits(t, prim, uv)
             blocked = hits.hit
             dist = np.full(len(o), np.inf)
             dist[blocked] = np.linalg.norm(
