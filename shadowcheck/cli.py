@@ -2,23 +2,43 @@
 
 from __future__ import annotations
 
+import os
 import sys
+import warnings
 
 import click
 
 from shadowcheck.errors import InputError
 
+# Warnings of the running command: printed (one line each) when it finishes, so
+# that a command that fails prints exactly one line, its error.
+_pending_warnings: list[str] = []
+
+
+def _python_warning(message, category, filename, lineno, file=None, line=None):
+    _pending_warnings.append(f"{category.__name__}: {str(message).splitlines()[0]} ({os.path.basename(filename)}:{lineno})")
+
 
 class _Group(click.Group):
-    """Turns InputError (and click's usage errors) into one line and exit code 2."""
+    """Turns InputError, OSError (a path that cannot be read or written) and click's
+    usage errors into one line and exit code 2; warnings are printed at the end."""
 
     def main(self, *args, **kwargs):
         kwargs["standalone_mode"] = False
+        _pending_warnings.clear()
         try:
-            rc = super().main(*args, **kwargs)
+            with warnings.catch_warnings():
+                warnings.showwarning = _python_warning
+                rc = super().main(*args, **kwargs)
+            for message in _pending_warnings:
+                click.echo(f"shadowcheck: warning: {message}", err=True)
             sys.exit(rc if isinstance(rc, int) else 0)
         except InputError as exc:
             click.echo(f"shadowcheck: error: {exc}", err=True)
+            sys.exit(2)
+        except OSError as exc:
+            where = f"{exc.filename}: " if exc.filename else ""
+            click.echo(f"shadowcheck: error: {where}{exc.strerror or exc}", err=True)
             sys.exit(2)
         except click.exceptions.Abort:
             click.echo("shadowcheck: aborted", err=True)
@@ -107,14 +127,18 @@ def _config_from(kwargs) -> "ShadowConfig":
 
 
 def _load(path):
-    from shadowcheck.truth.loader import load_scene
+    from shadowcheck.truth.loader import load_scene_with_report
 
-    return load_scene(path)
+    scene, report = load_scene_with_report(path)
+    if report.total_dropped:
+        _warn(f"{scene.path}: dropped {report.total_dropped} zero-area triangles")
+    return scene
 
 
 def _warn(message):
+    """A one-line warning, printed when the command has finished (not when it fails)."""
     if message:
-        click.echo(f"shadowcheck: warning: {message}", err=True)
+        _pending_warnings.append(str(message).replace("\n", " "))
 
 
 @main.command()
@@ -137,6 +161,9 @@ def truth(scene, sensor, width, height, no_cache, reference_dir, ao_radius, ao_s
         from shadowcheck.config import AOTruthConfig
 
         ao_cfg = AOTruthConfig(radius=ao_radius, samples=ao_samples, seed=ao_seed)
+    from shadowcheck.compare import check_output_paths
+
+    check_output_paths(json_path=out)
     sc = _load(scene)
     view, _ = select(sc, sensor, None, width, height)
     start = time.perf_counter()
@@ -163,6 +190,7 @@ def compare(scene, sensor, width, height, no_cache, reference_dir, light_index, 
     from shadowcheck.table import print_compare
 
     config = _config_from(kwargs)
+    cmp.check_output_paths(json_path, out_dir)
     sc = _load(scene)
     view, light = cmp.select(sc, sensor, light_index, width, height)
     store = ReferenceStore(reference_dir)
@@ -170,6 +198,8 @@ def compare(scene, sensor, width, height, no_cache, reference_dir, light_index, 
     _warn(info.warning)
     raster = cmp.shadow_raster(sc, view, light, config)
     record, pixel_images = cmp.result_record(sc, sensor, view, light, config, truth_gb, truth_light, raster, info)
+    for message in cmp.coverage_warnings(sc, truth_gb, truth_light, raster):
+        _warn(message)
     print_compare(record)
     if json_path:
         from shadowcheck.truth_file import write_atomic

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from shadowcheck import images
-from shadowcheck.buffers import GBuffer, LightTruth, ShadowRaster, Truth
+from shadowcheck.buffers import LIT, SHADOWED, STATE_NAMES, GBuffer, LightTruth, ShadowRaster, Truth
 from shadowcheck.config import ShadowConfig
 from shadowcheck.errors import InputError
 from shadowcheck.metrics.alignment import alignment
@@ -23,6 +23,13 @@ from shadowcheck.provenance import machine, package_versions
 from shadowcheck.reference import ReferenceStore, entry_key
 from shadowcheck.scene import Light, Scene, View
 from shadowcheck.truth_file import write_atomic
+
+
+#: Most pixels one run may have (the truth traces one wavefront of this many rays;
+#: larger images need more memory than a workstation has: 4096 x 4096).
+MAX_PIXELS = 1 << 24
+#: `coverage_warnings` speaks up when more than this fraction of the pixels are left out.
+COVERAGE_WARN_FRACTION = 0.01
 
 
 @dataclass
@@ -40,6 +47,10 @@ def select(scene: Scene, sensor: int, light_index: int | None, width: int | None
         if value is not None and not 1 <= value <= 16384:
             raise InputError(f"--{name} {value}: must be in [1, 16384]")
     view = view.resized(width, height)
+    if view.width * view.height > MAX_PIXELS:
+        where = "--width/--height" if width or height else f"{scene.path}: film"
+        raise InputError(f"{where} {view.width}x{view.height}: {view.width * view.height} pixels, "
+                         f"more than the {MAX_PIXELS} (4096x4096) one run supports")
     if light_index is None:
         return view, None
     if not scene.lights:
@@ -65,7 +76,11 @@ def shadow_truth(scene: Scene, view: View, light: Light, *, store: ReferenceStor
         lt = ts.light(gb, light)
     seconds = time.perf_counter() - start
     if store is not None:
-        store.put(key, Truth(gbuffer=gb, lights={light.index: lt}, seconds=seconds), spec, {"scene": scene.path})
+        try:
+            store.put(key, Truth(gbuffer=gb, lights={light.index: lt}, seconds=seconds), spec, {"scene": scene.path})
+        except OSError as exc:  # a read-only or full store costs the cache, not the run
+            note = f"could not store the truth in {store.root} ({exc.strerror or exc})"
+            warning = f"{warning}; {note}" if warning else note
     return gb, lt, TruthInfo(False, seconds, key, warning)
 
 
@@ -77,8 +92,54 @@ def shadow_raster(scene: Scene, view: View, light: Light, config: ShadowConfig, 
     if gl is None:
         with gl_context() as own:
             return shadow_raster(scene, view, light, config, own)
-    with RasterScene(gl, scene) as rs:
-        return rs.shadow(view, light, config)
+    try:
+        with RasterScene(gl, scene) as rs:
+            return rs.shadow(view, light, config)
+    except InputError as exc:  # the raster names the light or option: say which scene
+        message = str(exc)
+        if message.startswith(scene.path):
+            raise
+        raise InputError(f"{scene.path}: {message}") from None
+
+
+def check_output_paths(json_path=None, out_dir=None) -> None:
+    """InputError now, before any work, when --json / --out could not be written later
+    (an existing folder / file in the way, a parent that is a file or read-only)."""
+    import os
+
+    for path, want_dir, flag in ((json_path, False, "--json"), (out_dir, True, "--out")):
+        if path is None:
+            continue
+        p = Path(path)
+        if p.exists() and p.is_dir() != want_dir:
+            raise InputError(f"{flag} {path}: is {'a file' if want_dir else 'a folder'}")
+        parent = p if want_dir else p.parent
+        while not parent.exists() and parent != parent.parent:
+            parent = parent.parent
+        if not parent.is_dir():
+            raise InputError(f"{flag} {path}: {parent} is not a folder")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise InputError(f"{flag} {path}: {parent} is not writable")
+
+
+def coverage_warnings(scene: Scene, truth_gb: GBuffer, truth_light: LightTruth, raster: ShadowRaster) -> list[str]:
+    """One-line warnings when the metrics leave out many pixels: the two renderers see
+    different surfaces, or the raster decided no light state where the truth did
+    (a broken light matrix makes every pixel 'facing away' and would score perfect)."""
+    out = []
+    covered = int((truth_gb.shape_id >= 0).sum())
+    mismatch = int(((truth_gb.shape_id != raster.gbuffer.shape_id) & ((truth_gb.shape_id >= 0) | (raster.gbuffer.shape_id >= 0))).sum())
+    if mismatch > COVERAGE_WARN_FRACTION * max(covered, 1):
+        out.append(f"{scene.path}: truth and raster see different surfaces on {mismatch} of {covered} covered pixels "
+                   "(float32 precision at this scale?); those pixels are not evaluated")
+    truth_has = ((truth_light.state == LIT) | (truth_light.state == SHADOWED)) & (truth_gb.shape_id == raster.gbuffer.shape_id)
+    missing = truth_has & ~np.isfinite(raster.visibility)
+    if missing.sum() > COVERAGE_WARN_FRACTION * max(int(truth_has.sum()), 1):
+        codes, counts = np.unique(raster.state[missing], return_counts=True)
+        said = ", ".join(f"{STATE_NAMES.get(int(c), int(c))} {int(n)}" for c, n in zip(codes, counts))
+        out.append(f"{scene.path}: the raster decided no light state on {int(missing.sum())} "
+                   f"of {int(truth_has.sum())} pixels the truth calls lit or shadowed (raster: {said}); the metrics leave them out")
+    return out
 
 
 def result_record(scene: Scene, sensor: int, view: View, light: Light, config: ShadowConfig, truth_gb: GBuffer,

@@ -13,6 +13,7 @@ import hashlib
 import json
 import os
 import time
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -89,6 +90,30 @@ class Lookup:
     warning: str | None = None
 
 
+def _inconsistent(truth: Truth, view: dict) -> str | None:
+    """Why the arrays of an entry cannot be the truth its spec describes (None: they can)."""
+    size = (view.get("height"), view.get("width"))
+    gb = truth.gbuffer
+    expected = {"depth": (size, np.floating), "position": (size + (3,), np.floating), "normal": (size + (3,), np.floating),
+                "shape_id": (size, np.integer)}
+    for name, (shape, kind) in expected.items():
+        a = getattr(gb, name)
+        if a.shape != shape or not np.issubdtype(a.dtype, kind):
+            return f"{name} is {a.dtype}{list(a.shape)}, expected {list(shape)}"
+    for j, lt in truth.lights.items():
+        for name, a, kind in (("state", lt.state, np.integer), ("occluder_distance", lt.occluder_distance, np.floating)):
+            if a.shape != size or not np.issubdtype(a.dtype, kind):
+                return f"{name}_{j} is {a.dtype}{list(a.shape)}, expected {list(size)}"
+        if lt.state.size and int(lt.state.max()) > 4:
+            return f"state_{j} holds values outside 0..4"
+    if truth.ao is not None:
+        for name in ("ao", "stderr"):
+            a = getattr(truth.ao, name)
+            if a.shape != size or not np.issubdtype(a.dtype, np.floating):
+                return f"{name} is {a.dtype}{list(a.shape)}, expected {list(size)}"
+    return None
+
+
 class ReferenceStore:
     def __init__(self, root: str | os.PathLike | None = None):
         self.root = Path(root or os.environ.get("SHADOWCHECK_REFERENCE", DEFAULT_ROOT))
@@ -105,9 +130,13 @@ class ReferenceStore:
             meta = json.loads(meta_path.read_text())
             if _sha256(npz) != meta["npz_sha256"]:
                 return Lookup(None, f"{npz}: checksum mismatch, rebuilding the entry")
-            return Lookup(truth_file.load_truth(npz))
-        except (OSError, ValueError, KeyError, InputError) as exc:
-            return Lookup(None, f"{npz}: unreadable reference entry ({exc}), rebuilding it")
+            truth = truth_file.load_truth(npz)
+            problem = _inconsistent(truth, meta.get("spec", {}).get("view", {}))
+            if problem:
+                return Lookup(None, f"{npz}: damaged reference entry ({problem}), rebuilding it")
+            return Lookup(truth)
+        except (OSError, ValueError, KeyError, TypeError, AttributeError, EOFError, zlib.error, InputError) as exc:
+            return Lookup(None, f"{npz}: unreadable reference entry ({type(exc).__name__}: {exc}), rebuilding it")
 
     def put(self, key: str, truth: Truth, spec: dict, extra: dict | None = None) -> None:
         npz, meta_path = self.paths(key)

@@ -45,6 +45,12 @@ SUPPORTED_EMITTERS = LIGHT_KINDS
 IGNORED_EMITTERS = ("constant", "envmap")
 MIN_FILM_SIZE, MAX_FILM_SIZE = 1, 16384
 MITSUBA_DEFAULT_FILM = (768, 576)  # hdrfilm's width/height when the file gives none
+# Largest coordinate (vertex, eye, light position) in the re-centred scene frame.
+# Both renderers work in float32: squared lengths of larger values overflow
+# (Embree's edge cross products, the shaders' normalize), so a 1e30 plane is
+# silently invisible and a light 1e30 away lights nothing. 1e9 keeps every
+# squared length far below float32's 3.4e38.
+MAX_COORDINATE = 1e9
 
 # Mitsuba class name (str(obj) up to '[') -> plugin name.
 _SHAPE_CLASSES = {
@@ -97,9 +103,13 @@ def load_scene(source, *, name: str | None = None) -> Scene:
     """Load a Mitsuba scene (path to an XML file, or a Mitsuba scene dict).
 
     name: what messages call a dict source (default '<dict>'); a path is named
-    as given. Raises `InputError` (one line) on any bad input.
+    as given. Raises `InputError` (one line) on any bad input. Dropped zero-area
+    triangles are logged as a warning (`load_scene_with_report` returns them instead).
     """
-    return load_scene_with_report(source, name=name)[0]
+    scene, report = load_scene_with_report(source, name=name)
+    if report.total_dropped:
+        log.warning("%s: dropped %d zero-area triangles", scene.path, report.total_dropped)
+    return scene
 
 
 def load_scene_with_report(source, *, name: str | None = None) -> tuple[Scene, LoadReport]:
@@ -120,8 +130,6 @@ def load_scene_with_report(source, *, name: str | None = None) -> tuple[Scene, L
     if message is not None:
         raise InputError(message)
     report = LoadReport(report.dropped_degenerate, report.files, time.perf_counter() - t0)
-    if report.total_dropped:
-        log.warning("%s: dropped %d zero-area triangles", scene.path, report.total_dropped)
     return scene, report
 
 
@@ -460,6 +468,7 @@ class _Loader:
             self.fail(f"{self.label}: the scene has no geometry (every triangle has zero area)")
         views = [_shift_view(v, origin) for v in views]
         lights = [_shift_light(li, origin) for li in lights]
+        self._check_reach(raw, origin, views, lights)
         scene = Scene(
             path=self.label,
             meshes=tuple(meshes),
@@ -470,6 +479,28 @@ class _Loader:
             content_hash=content_hash,
         )
         return scene, LoadReport(tuple(dropped), tuple(self.hashed_files), 0.0)
+
+    def _check_reach(self, raw, origin, views, lights):
+        """Every coordinate of the re-centred scene must stay within MAX_COORDINATE."""
+        limit = MAX_COORDINATE
+        for sid, (name, _, v, _) in enumerate(raw):
+            if len(v):
+                reach = float(np.abs(v - origin).max())
+                if not reach <= limit:
+                    self.fail(f"{self.label}: shape {sid} ('{name}'): vertices {reach:.3g} units from the scene's centre "
+                              f"(at most {limit:.0e} is supported: float32 rendering)")
+        for k, view in enumerate(views):
+            reach = float(np.abs(view.eye).max())
+            if not reach <= limit:
+                self.fail(f"{self.label}: sensor {k} ('{view.name}'): eye {reach:.3g} units from the scene's centre "
+                          f"(at most {limit:.0e} is supported)")
+        for li in lights:
+            if li.position is not None:
+                reach = float(np.abs(li.position).max())
+                if not reach <= limit:
+                    hint = "; use a directional light" if li.kind == "point" else ""
+                    self.fail(f"{self.label}: light {li.index} ('{li.name}'): position {reach:.3g} units from the "
+                              f"scene's centre (at most {limit:.0e} is supported{hint})")
 
     def _view(self, k: int, sensor) -> View:
         mi = self.mi
