@@ -571,7 +571,8 @@ def _lispsm_fit(
     sin_gamma = float(np.linalg.norm(perp))
     if sin_gamma > PARALLEL_EPS:
         up = perp / sin_gamma
-    else:  # view parallel to the light: any up in the shadow plane; take the camera's
+    else:  # view parallel to the light: no warp, any up in the shadow plane; the camera's
+        sin_gamma = 0.0
         up = fallback_up_q - np.dot(fallback_up_q, l) * l
         if np.linalg.norm(up) < PARALLEL_EPS:
             up = stable_up(l) - np.dot(stable_up(l), l) * l
