@@ -1,5 +1,5 @@
 <!-- A closed room (a box seen from inside: floor, ceiling and four walls) lit by a point
-     light under the ceiling: a table on four legs, a cabinet against a wall, a shelf, a ball
+     light above the table: a table on four legs, a cabinet against a wall, a shelf, a ball
      and a torus on the floor. Every receiver is lit or shadowed by the cube map's six faces,
      and the walls and floor cross all the face boundaries (seams). Written for shadowcheck. -->
 <scene version="3.0.0">
@@ -18,7 +18,7 @@
     </sensor>
 
     <emitter type="point" id="bulb">
-        <point name="position" x="0.3" y="2.55" z="-0.2"/>
+        <point name="position" x="-0.9" y="2.0" z="-0.9"/>
         <rgb name="intensity" value="15"/>
     </emitter>
 
