@@ -56,7 +56,7 @@ MAX_FAN_SHADOW_LEAK = 1e-3
 #: Margin (scene units) from the fan polygon's rim within which either answer is right.
 FAN_RIM_MARGIN = 2e-3
 #: Coplanar decals (coplanar.xml): pixels whose state differs from the same pixel of
-#: the scene without decals (measured 0 of ~12 000; shadow-edge pixels may flip).
+#: the scene without decals (measured 0 of 3 169 at 160x120; shadow-edge pixels may flip).
 MAX_COPLANAR_DIFF = 2e-3
 
 

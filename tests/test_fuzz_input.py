@@ -1,0 +1,228 @@
+"""Property: whatever the scene file and the options, the tool either succeeds
+(exit 0, stderr only one-line warnings) or exits 2 with exactly one stderr line,
+never anything else (no traceback, no exit 1, no abort).
+
+Scene files are mutated at the element level (delete, duplicate, re-tag,
+re-type, alter attributes with NaN / huge / negative / garbage values) and at
+the text level (truncation); options are drawn from valid and invalid values.
+The pipeline runs in-process (`shadowcheck.cli.main`, standalone args, SystemExit
+caught, stderr captured at the file-descriptor level so C++ output counts too)
+at 32x24 with 64-texel maps; a few mutated cases also run in subprocesses,
+where a Dr.Jit or driver abort would show as a signal exit code.
+"""
+
+from __future__ import annotations
+
+import copy
+import random
+import struct
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+BASE = """<scene version="3.0.0">
+    <sensor type="perspective" id="cam">
+        <float name="fov" value="45"/>
+        <float name="near_clip" value="0.1"/>
+        <float name="far_clip" value="50"/>
+        <transform name="to_world"><lookat origin="5, 4, 6" target="0, 0.4, 0" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="24"/></film>
+    </sensor>
+    <emitter type="spot" id="spot">
+        <float name="cutoff_angle" value="30"/>
+        <transform name="to_world"><lookat origin="-3, 5, 2" target="0, 0, 0" up="0, 1, 0"/></transform>
+    </emitter>
+    <emitter type="directional" id="sun"><vector name="direction" value="0.4, -1, -0.3"/></emitter>
+    <emitter type="point" id="lamp"><point name="position" value="1, 3, 1"/></emitter>
+    <shape type="rectangle" id="ground">
+        <transform name="to_world"><scale value="4"/><rotate x="1" angle="-90"/></transform>
+    </shape>
+    <shape type="cube" id="box">
+        <transform name="to_world"><scale value="0.5"/><translate x="-1" y="0.5" z="-1"/></transform>
+    </shape>
+    <shape type="sphere" id="ball"><point name="center" x="1" y="0.6" z="0.5"/><float name="radius" value="0.6"/></shape>
+    <shape type="ply" id="tri"><string name="filename" value="tri.ply"/></shape>
+</scene>
+"""
+TRI_PLY_VERTICES = [(-0.5, 1.5, 0.0), (0.5, 1.5, 0.0), (0.0, 2.0, 0.3), (0.0, 2.0, 0.3)]
+TRI_PLY_FACES = [(0, 1, 2), (1, 2, 3)]  # the second is degenerate (repeated vertex)
+
+TINY = ["--width", "32", "--height", "24", "--resolution", "64"]
+VALUES = st.one_of(
+    st.sampled_from(["nan", "inf", "-inf", "1e30", "-1e30", "1e-30", "0", "-1", "-0.5", "", "abc", "1,2", "1e9", "3.4e38",
+                     "100000", "0, 0, 0", "nan, nan, nan", "1e30, 0, 0", "90", "180", "0.0001", "true", "ply", "sphere"]),
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.integers(-10**6, 10**6).map(str),
+)
+TAGS = ["float", "integer", "string", "point", "vector", "transform", "shape", "emitter", "sensor", "film", "rgb",
+        "boolean", "scale", "translate", "rotate", "lookat", "matrix", "bogus"]
+PLUGINS = ["sphere", "cube", "rectangle", "disk", "cylinder", "ply", "obj", "spot", "point", "directional", "constant",
+           "area", "perspective", "orthographic", "thinlens", "hdrfilm", "instance", "nonsense"]
+OPTIONS = st.lists(
+    st.sampled_from([
+        ("--method", "uniform"), ("--method", "lispsm"), ("--method", "pssm"), ("--method", "lispsm-pssm"), ("--method", "x"),
+        ("--resolution", "0"), ("--resolution", "16"), ("--resolution", "100000"), ("--resolution", "-5"),
+        ("--cascades", "0"), ("--cascades", "1"), ("--cascades", "8"), ("--cascades", "9"),
+        ("--split-lambda", "nan"), ("--split-lambda", "-1"), ("--split-lambda", "1"), ("--lispsm-n", "0"), ("--lispsm-n", "1e30"),
+        ("--lispsm-n", "0.01"), ("--bias-constant", "nan"), ("--bias-constant", "-1e9"), ("--bias-constant", "1e6"),
+        ("--bias-slope", "inf"), ("--bias-slope", "-3"), ("--bias-world", "-1"), ("--bias-world", "10"),
+        ("--bias-normal", "-1"), ("--bias-normal", "100"), ("--filter", "pcf"), ("--filter", "box"),
+        ("--pcf-size", "-1"), ("--pcf-size", "0"), ("--pcf-size", "15"), ("--pcf-size", "16"),
+        ("--receiver-plane",), ("--snap-texels",), ("--width", "0"), ("--width", "1"), ("--width", "12"),
+        ("--height", "1"), ("--height", "100000"), ("--sensor", "1"), ("--sensor", "-1"),
+        ("--light", "1"), ("--light", "2"), ("--light", "3"), ("--light", "-1"),
+    ]),
+    max_size=3,
+)
+
+
+def tri_ply() -> bytes:
+    header = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(TRI_PLY_VERTICES)}\nproperty float x\n"
+              f"property float y\nproperty float z\nelement face {len(TRI_PLY_FACES)}\n"
+              "property list uchar int vertex_indices\nend_header\n").encode()
+    return (header + b"".join(struct.pack("<3f", *v) for v in TRI_PLY_VERTICES)
+            + b"".join(struct.pack("<B3i", 3, *f) for f in TRI_PLY_FACES))
+
+
+class HypothesisChoices:
+    """Choices drawn by hypothesis (shrinkable)."""
+
+    def __init__(self, data):
+        self.data = data
+
+    def integer(self, lo, hi):
+        return self.data.draw(st.integers(lo, hi))
+
+    def choice(self, items):
+        return self.data.draw(st.sampled_from(items))
+
+    def value(self):
+        return self.data.draw(VALUES)
+
+
+class RandomChoices:
+    """The same choices from a seeded random.Random (for the subprocess cases)."""
+
+    def __init__(self, seed):
+        self.rng = random.Random(seed)
+
+    def integer(self, lo, hi):
+        return self.rng.randint(lo, hi)
+
+    def choice(self, items):
+        return self.rng.choice(list(items))
+
+    def value(self):
+        return self.rng.choice(["nan", "inf", "-1", "0", "1e30", "", "abc", "1e9", "100000", "nan, nan, nan", "-1e30"])
+
+
+def mutate(choose, text: str) -> str:
+    """Apply 1-3 element-level mutations (and maybe a truncation)."""
+    root = ET.fromstring(text)
+    for _ in range(choose.integer(1, 3)):
+        parents = {child: parent for parent in root.iter() for child in parent}
+        nodes = [n for n in root.iter() if n is not root]
+        if not nodes:
+            break
+        node = choose.choice(nodes)
+        parent = parents[node]
+        op = choose.choice(["delete", "duplicate", "alter", "alter", "alter", "retag", "retype", "add_attr"])
+        if op == "delete":
+            parent.remove(node)
+        elif op == "duplicate":
+            parent.insert(list(parent).index(node), copy.deepcopy(node))
+        elif op == "alter" and node.attrib:
+            node.set(choose.choice(sorted(node.attrib)), choose.value())
+        elif op == "retag":
+            node.tag = choose.choice(TAGS)
+        elif op == "retype":
+            node.set("type", choose.choice(PLUGINS))
+        elif op == "add_attr":
+            node.set(choose.choice(["value", "name", "x", "y", "z", "angle", "id"]), choose.value())
+    out = ET.tostring(root, encoding="unicode")
+    if choose.integer(0, 9) == 0:
+        out = out[: choose.integer(0, len(out))]
+    return out
+
+
+def check_outcome(code, stderr: str, context: str) -> None:
+    assert "Traceback" not in stderr, f"{context}\n{stderr}"
+    lines = stderr.splitlines()
+    assert code in (0, 2), f"exit {code}: {context}\n{stderr}"
+    if code == 2:
+        assert len(lines) == 1 and lines[0].startswith("shadowcheck: error: "), f"{context}\n{stderr}"
+    else:
+        bad = [line for line in lines if not line.startswith("shadowcheck: warning: ")]
+        assert not bad, f"exit 0 with stray stderr: {context}\n{stderr}"
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("fuzz")
+    (d / "tri.ply").write_bytes(tri_ply())
+    return d
+
+
+def run_in_process(args) -> int:
+    from shadowcheck.cli import main
+
+    try:
+        main.main(args=list(args), prog_name="shadowcheck")
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    return 0
+
+
+def test_base_scene_succeeds(workdir, capfd):
+    (workdir / "base.xml").write_text(BASE)
+    for light in ("0", "1", "2"):
+        code = run_in_process(["compare", str(workdir / "base.xml"), *TINY, "--light", light, "--no-cache",
+                               "--reference", str(workdir / "ref"), "--json", str(workdir / "base.json")])
+        err = capfd.readouterr().err
+        assert code == 0, err
+        check_outcome(code, err, "base scene")
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(data=st.data(), options=OPTIONS, command=st.sampled_from(["compare", "compare", "truth"]), images=st.booleans())
+def test_mutated_scenes_and_options_never_crash(workdir, capfd, data, options, command, images):
+    import shutil
+
+    text = mutate(HypothesisChoices(data), BASE)
+    scene = workdir / "mutated.xml"
+    scene.write_text(text)
+    out = workdir / ("t.npz" if command == "truth" else "r.json")
+    out.unlink(missing_ok=True)
+    shutil.rmtree(workdir / "out", ignore_errors=True)
+    args = [command, str(scene), *TINY, "--reference", str(workdir / "ref")]
+    if command == "truth":
+        args = [command, str(scene), "--width", "32", "--height", "24", "--out", str(out)]
+    else:
+        args += [x for opt in options for x in opt] + ["--json", str(out)]
+        if images and data.draw(st.integers(0, 3)) == 0:
+            args += ["--out", str(workdir / "out")]
+    capfd.readouterr()
+    code = run_in_process(args)
+    err = capfd.readouterr().err
+    check_outcome(code, err, f"args {args}\n--- scene ---\n{text}")
+    if code == 2:
+        assert not out.exists() and not (workdir / "out").exists(), "a failed run wrote its output"
+
+
+def test_mutated_scenes_in_subprocesses(workdir):
+    """A handful of mutated cases (fixed seeds) in fresh processes: an abort inside
+    Dr.Jit, Embree or the GL driver would be a signal exit here (134, 139), not a
+    failed assertion in this process."""
+    for k in range(6):
+        text = mutate(RandomChoices(k), BASE)
+        scene = workdir / f"sub_{k}.xml"
+        scene.write_text(text)
+        r = subprocess.run([sys.executable, "-m", "shadowcheck", "compare", str(scene), *TINY, "--no-cache",
+                            "--reference", str(workdir / "ref"), "--json", str(workdir / f"sub_{k}.json")],
+                           capture_output=True, text=True, timeout=300)
+        check_outcome(r.returncode, r.stderr, f"subprocess case {k}\n{text}")
