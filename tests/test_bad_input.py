@@ -83,6 +83,8 @@ SCENES = {
     "no_light": (scene_xml(emitter='<emitter type="constant"/>'), {}, ["no_light.xml", "no point, spot or directional light", "constant"]),
     "film_zero": (scene_xml(film=(0, 24)), {}, ["film_zero.xml", "film width 0"]),
     "film_huge": (scene_xml(film=(32, 100000)), {}, ["film_huge.xml", "film height 100000"]),
+    "film_width_colour": (scene_xml().replace('<integer name="width" value="32"/>', '<rgb name="width" value="32"/>'), {},
+                          ["film_width_colour.xml", "film width must be an integer"]),
     "film_too_many_pixels": (scene_xml(film=(16384, 16384)), {}, ["film_too_many_pixels.xml", "16384x16384", "pixels"]),
     "nan_transform": (scene_xml(shapes='<shape type="sphere" id="b"><transform name="to_world"><translate x="nan"/></transform></shape>'),
                       {}, ["nan_transform.xml", "shape 0 ('b')", "non-finite"]),

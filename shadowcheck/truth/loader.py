@@ -387,7 +387,9 @@ class _Loader:
             elif node.type == OT.Film:
                 for key in ("width", "height"):
                     value = _peek(props, key)
-                    if value is not None and not MIN_FILM_SIZE <= int(value) <= MAX_FILM_SIZE:
+                    if value is not None and not isinstance(value, (int, float)):
+                        self.fail(f"{self.where(node)}: film {key} must be an integer (got a {type(value).__name__})")
+                    if value is not None and not MIN_FILM_SIZE <= value <= MAX_FILM_SIZE:
                         self.fail(
                             f"{self.where(node)}: film {key} {value} out of range "
                             f"[{MIN_FILM_SIZE}, {MAX_FILM_SIZE}]"
