@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import common  # noqa: E402
 
-SHADOWCHECK = common.ROOT / ".venv" / "bin" / "shadowcheck"
+SHADOWCHECK = [sys.executable, "-m", "shadowcheck"]  # the CLI of the interpreter running this
 
 
 # --------------------------------------------------------------------------- generated scenes
@@ -132,7 +132,7 @@ bias = {bias}
 """)
         ref = tmp / "ref"
         env = dict(os.environ)
-        base = [str(SHADOWCHECK), "sweep", str(toml), "--reference", str(ref), "--no-images"]
+        base = SHADOWCHECK + ["sweep", str(toml), "--reference", str(ref), "--no-images"]
         subprocess.run(base + ["--out", str(tmp / "warm")], check=True, capture_output=True, env=env)  # truth into the store
         for workers in (1, 2):
             walls = []
@@ -148,7 +148,7 @@ bias = {bias}
                                        "load": round(common.loadavg()[0], 2)}
             print(f"[scaling] sweep --workers {workers}: {med:.2f} s, {out['runs'] / med:.2f} configs/s", file=sys.stderr)
     out["speedup_2_over_1"] = out["workers"][1]["wall_s"] / out["workers"][2]["wall_s"]
-    out["command"] = " ".join(base[:3] + ["--workers", "N", "--reference", "REF", "--no-images", "--out", "DIR"])
+    out["command"] = "shadowcheck sweep SWEEP.toml --workers N --reference REF --no-images --out DIR"
     return out
 
 
