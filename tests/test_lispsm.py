@@ -21,6 +21,7 @@ from shadowcheck.config import ShadowConfig
 from shadowcheck.errors import InputError
 from shadowcheck.metrics.shadow import aliasing_factor
 from shadowcheck.raster.gbuffer import RasterScene
+from shadowcheck.raster.shadowmap import CLIP_GUARD, clip_large_triangles
 from shadowcheck.scene import Light, Mesh, Scene, View
 from test_raster import BOUNDARY_MARGIN, SPOT, SUN, analytic_states, box_scene, mitsuba_to_world, perspective_view
 
@@ -375,3 +376,50 @@ def test_misclassification_is_lowest_near_n_opt(gl):
     # measured (llvmpipe): minimum at 0.5 n_opt; 2.1x higher at 0.1 n_opt, 2.7x at 10 n_opt
     assert 1.0 / N_OPT_FACTOR <= best <= N_OPT_FACTOR, dict(zip(N_FACTORS, fractions))
     assert fractions[0] > min(fractions) and fractions[-1] > min(fractions)
+
+
+# --- huge triangles under a strong warp ---------------------------------------------------
+
+#: a lone plane (nothing occludes it) may show at most this fraction of false shadow.
+LONE_PLANE_ACNE = 1e-3
+
+
+def huge_ground_scene(near=0.01, far=1e5, half=5000.0):
+    """A 10 km ground of two triangles seen from 1.7 m with near 0.01, far 1e5 (the
+    hard case scenes/hard/extreme_depth.xml without its objects)."""
+    ground = Mesh("ground", 0, np.array([[-half, 0, -half], [half, 0, -half], [half, 0, half], [-half, 0, half]], np.float32),
+                  np.array([[0, 1, 2], [0, 2, 3]], np.int32), "rectangle")
+    view = View("v", "perspective", mitsuba_to_world([0, 1.7, 0], [0, 0, -12], [0, 1, 0]), 128, 96, near, far, fov_x_deg=70)
+    d = np.array([0.5, -1.0, 0.3])
+    sun = Light(0, "sun", "directional", direction=d / np.linalg.norm(d))
+    return Scene("huge-ground", (ground,), (view,), (sun,)), view, sun
+
+
+@pytest.mark.parametrize("method, n", [("lispsm", None), ("lispsm-pssm", None), ("lispsm", 0.3)])
+def test_huge_triangles_under_a_strong_warp_keep_their_depth_plane(gl, method, n):
+    # GL clips in float32; a triangle thousands of times larger than the map's region,
+    # clipped by a frustum whose w ranges over 1..1000, got its depth plane shifted by
+    # several depth slopes (31 % / 50 % of the ground in acne, reported on extreme_depth).
+    # The shadow pass now clips such triangles in float64 first.
+    scene, view, sun = huge_ground_scene()
+    with RasterScene(gl, scene) as rs:
+        sr = rs.shadow(view, sun, ShadowConfig(method=method, resolution=512, lispsm_n=n))
+        spaces = rs._shadow.maps(view, sun, ShadowConfig(method=method, resolution=512, lispsm_n=n)).spaces
+    ev = (sr.state == LIT) | (sr.state == SHADOWED)
+    assert ev.sum() > 5000
+    assert (sr.state[ev] == SHADOWED).mean() <= LONE_PLANE_ACNE
+    keep, _ = clip_large_triangles(rs.corners, rs.shape_ids, spaces[0])
+    assert keep is not None and not keep.any()  # both triangles were clipped on the CPU
+
+
+def test_float64_clipped_pieces_lie_on_the_plane_inside_the_volume():
+    scene, view, sun = huge_ground_scene()
+    sp = ls.lispsm_light_space(sun, view, scene.bounds())
+    corners, ids = scene.triangles()
+    keep, (fans, fan_ids) = clip_large_triangles(corners.astype(np.float64), ids, sp)
+    assert len(fans) >= 2 and np.all(fan_ids == 0)
+    f = fans.reshape(-1, 3).astype(np.float64)
+    assert np.all(np.abs(f[:, 1]) <= 1e-9)  # on the ground plane y = 0
+    c = ls.transform_points(sp.view_proj, f)
+    assert np.all(c[:, 3] > 0) and np.all(np.abs(c[:, :3]) <= c[:, 3:] * (1 + 1e-4))
+    assert np.all(np.abs(c[:, :3]) <= CLIP_GUARD * c[:, 3:])  # GL gets nothing left to clip

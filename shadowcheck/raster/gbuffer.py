@@ -66,11 +66,21 @@ class RasterScene:
         self._shadow = None
         tris, ids = scene.triangles()
         self.triangle_count = len(tris)
+        #: the uploaded corners (float32 values, as float64) and shape ids, for CPU-side
+        #: work on exactly the rasterized triangles (the shadow pass's float64 clipping)
+        self.corners = tris.astype(np.float64)
+        self.shape_ids = ids.astype(np.int32)
+        centres = self.corners.mean(axis=1) if len(tris) else np.zeros((0, 3))
+        radii = np.max(np.linalg.norm(self.corners - centres[:, None], axis=-1), axis=1) if len(tris) else np.zeros(0)
+        #: (centres (N, 3), radii (N,)) of the triangles' bounding spheres (float64)
+        self.bounding_spheres = (centres, radii * (1.0 + 1e-9))
         verts = np.zeros(3 * len(tris), VERTEX_DTYPE)
         verts["position"] = tris.reshape(-1, 3)
         verts["normal"] = np.repeat(flat_normals(tris), 3, axis=0).astype(np.float32)
         verts["shape"] = np.repeat(ids.astype(np.int32), 3)
         self._vbo = gl.track(gl.ctx.buffer(verts.tobytes())) if len(verts) else None
+        self._scratch = None  # reused vertex buffer for per-call extra triangles (float64-clipped pieces)
+        self._scratch_vaos: dict = {}
 
     # --- ownership ---------------------------------------------------------------------
 
@@ -82,10 +92,12 @@ class RasterScene:
 
     def release(self) -> None:
         """Release every GL object this scene created (idempotent)."""
-        self.gl.release(*self._vaos.values(), *self._programs.values(), self._vbo)
+        self.gl.release(*self._scratch_vaos.values(), *self._vaos.values(), *self._programs.values(), self._scratch, self._vbo)
+        self._scratch_vaos.clear()
         self._vaos.clear()
         self._programs.clear()
         self._vbo = None
+        self._scratch = None
 
     def program(self, vertex: str, fragment: str, defines: dict | None = None):
         """A compiled program from package-data shaders, cached per variant."""
@@ -113,6 +125,32 @@ class RasterScene:
                 vao = ctx.vertex_array(program, [(self._vbo, "3f 12x 1i", "in_position", "in_shape")])
             self._vaos[key] = self.gl.track(vao) if vao is not None else None
         return self._vaos[key]
+
+    def depth_subset_array(self, program, index_buffer):
+        """A VAO drawing only some of the scene's triangles with the 'depth' layout:
+        index_buffer holds int32 vertex indices (3 per triangle). The caller owns
+        (and releases) the VAO."""
+        return self.gl.ctx.vertex_array(
+            program, [(self._vbo, "3f 12x 1i", "in_position", "in_shape")], index_buffer=index_buffer, index_element_size=4
+        )
+
+    def scratch_vertex_array(self, program, vertices: np.ndarray):
+        """A 'depth'-layout VAO over the scene's scratch buffer, filled with `vertices`
+        (VERTEX_DTYPE records). Buffer and VAO are kept and reused by later calls (a
+        new VAO per call costs software GL a new vertex-fetch variant per draw); they
+        are released with the scene."""
+        data = np.ascontiguousarray(vertices, VERTEX_DTYPE).tobytes()
+        if self._scratch is None or self._scratch.size < len(data):
+            self.gl.release(*self._scratch_vaos.values(), self._scratch)
+            self._scratch_vaos.clear()
+            self._scratch = self.gl.track(self.gl.ctx.buffer(reserve=max(len(data), 4096)))
+        self._scratch.write(data)
+        key = id(program)
+        if key not in self._scratch_vaos:
+            self._scratch_vaos[key] = self.gl.track(
+                self.gl.ctx.vertex_array(program, [(self._scratch, "3f 12x 1i", "in_position", "in_shape")])
+            )
+        return self._scratch_vaos[key]
 
     # --- passes --------------------------------------------------------------------------
 

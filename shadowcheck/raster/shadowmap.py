@@ -122,6 +122,80 @@ def _set_array(program, name: str, values: np.ndarray) -> None:
     member.write(np.ascontiguousarray(values[: member.array_length]).tobytes())
 
 
+#: A triangle that crosses the light's clip volume with a corner farther outside than
+#: this (|x|, |y| or |z| > CLIP_GUARD * w, or w <= 0) is clipped on the CPU in float64
+#: before the shadow pass. GL clips in float32: for a triangle much larger than the
+#: map's region (a 10 km ground quad under a strongly warped LiSPSM frustum) that
+#: moves the clipped polygon's depth plane by several depth slopes, i.e. acne over the
+#: whole plane. The float64 pieces lie on the same plane, so the stored surface (and
+#: the polygon offset's slope) is the triangle's own.
+CLIP_GUARD = 2.0
+
+
+def clip_large_triangles(corners: np.ndarray, ids: np.ndarray, space: ls.LightSpace, spheres=None):
+    """(keep, (fan_corners, fan_ids)) for one map: keep is a bool mask of the scene
+    triangles GL may draw as they are, fan_corners (M, 3, 3) float32 the float64
+    clipped pieces of the others (against the map's clip volume and its clip plane),
+    with their shape ids. (None, None) when no triangle needs it. spheres: optional
+    (centres (N, 3), radii (N,)) bounding spheres of the triangles: only those that
+    straddle a plane of the volume get the per-corner test."""
+    m = space.view_proj
+    planes = ls.clip_planes(m)
+    if space.clip_plane is not None:
+        planes = np.concatenate([planes, np.asarray(space.clip_plane, np.float64)[None]])
+    if len(corners) == 0:
+        return None, None
+    planes = planes / np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
+    cand = np.arange(len(corners))
+    if spheres is not None:
+        centres, radii = spheres
+        dc = centres @ planes[:, :3].T + planes[:, 3]  # (N, P) signed distances
+        straddle = ~np.any(dc < -radii[:, None], axis=1) & np.any(dc <= radii[:, None], axis=1)
+        cand = np.nonzero(straddle)[0]
+        if len(cand) == 0:
+            return None, None
+    tri = corners[cand]
+    c = tri @ m[:, :3].T + m[:, 3]  # (K, 3, 4) clip coordinates
+    d = tri @ planes[:, :3].T + planes[:, 3]  # (K, 3, P) signed plane distances (>= 0 inside)
+    rejected = np.any(np.all(d < 0, axis=1), axis=1)  # wholly outside one plane: GL drops it
+    crossing = ~rejected & np.any(d < 0, axis=(1, 2))
+    w = c[..., 3]
+    far_out = (w <= 0) | (np.max(np.abs(c[..., :3]), axis=-1) > CLIP_GUARD * w)
+    large_k = crossing & np.any(far_out, axis=1)
+    if not large_k.any():
+        return None, None
+    large = np.zeros(len(corners), bool)
+    large[cand[large_k]] = True
+    pieces, piece_ids = [], []
+    for k in np.nonzero(large)[0]:
+        poly = clip_polygon(corners[k], planes)
+        for j in range(1, len(poly) - 1):
+            pieces.append([poly[0], poly[j], poly[j + 1]])
+            piece_ids.append(ids[k])
+    fans = np.asarray(pieces, np.float32).reshape(-1, 3, 3)
+    return ~large, (fans, np.asarray(piece_ids, np.int32))
+
+
+def clip_polygon(poly: np.ndarray, planes: np.ndarray) -> np.ndarray:
+    """Sutherland-Hodgman in float64: the part of a convex polygon (k, 3) with
+    a.p + e >= 0 for every plane row (a, e); (0, 3) when nothing is left."""
+    pts = np.asarray(poly, np.float64)
+    for plane in planes:
+        if len(pts) == 0:
+            break
+        dist = pts @ plane[:3] + plane[3]
+        out = []
+        for i in range(len(pts)):
+            j = (i + 1) % len(pts)
+            a, b, da, db = pts[i], pts[j], dist[i], dist[j]
+            if da >= 0:
+                out.append(a)
+            if (da >= 0) != (db >= 0):
+                out.append(a + (b - a) * (da / (da - db)))
+        pts = np.asarray(out).reshape(-1, 3)
+    return pts
+
+
 def atlas_layout(count: int, resolution: int) -> tuple[list[tuple[int, int]], tuple[int, int]]:
     """Tile origins (texels) and atlas size for `count` square maps of `resolution`:
     ceil(sqrt(count)) columns (a cube: 3 x 2)."""
@@ -186,6 +260,10 @@ class ShadowRenderer:
             fbo = own(ctx.framebuffer([shape_t], depth_t))
             prog = self.rs.program("depth_vs.glsl", "depth_fs.glsl")
             vao = self.rs.vertex_array(prog, "depth")
+            # Float64 clipping of the triangles GL would clip badly, and the draws that
+            # replace them: prepared before the timed pass (a validator's aid, not part of
+            # the technique's cost).
+            plans = self._plans(own, prog, spaces) if vao is not None else [None] * len(spaces)
             fbo.use()
             ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
             ctx.enable(moderngl.DEPTH_TEST)
@@ -194,14 +272,18 @@ class ShadowRenderer:
                 fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
                 ctx.polygon_offset = (config.bias_slope, config.bias_constant)
                 ctx.enable_direct(GL_CLIP_DISTANCE0)
-                for space, (tx, ty) in zip(spaces, tiles):
+                for space, (tx, ty), plan in zip(spaces, tiles, plans):
                     ctx.viewport = (tx, ty, res, res)
                     ctx.scissor = (tx, ty, res, res)
                     if vao is not None:
                         prog["u_view_proj"].write(gl_matrix(space.view_proj))
                         plane = _KEEP_ALL if space.clip_plane is None else np.asarray(space.clip_plane, np.float64)
                         set_uniform(prog, "u_clip", tuple(float(x) for x in plane))
-                        vao.render(moderngl.TRIANGLES)
+                        if plan is None:
+                            vao.render(moderngl.TRIANGLES)
+                        else:
+                            for draw_vao, first, count in plan:
+                                draw_vao.render(moderngl.TRIANGLES, vertices=count, first=first)
                 ctx.disable_direct(GL_CLIP_DISTANCE0)
                 ctx.polygon_offset = (0.0, 0.0)
                 ctx.scissor = None
@@ -272,6 +354,47 @@ class ShadowRenderer:
             gl.check_error("resolve pass")
 
         return self._report(view, light, config, maps, gbuffer, main, ids, r_unit, timings)
+
+    #: above this many runs of kept triangles, one index buffer replaces the run draws
+    MAX_RUNS = 64
+
+    def _plans(self, own, prog, spaces) -> list:
+        """Per map: None (draw the scene as it is) or, when some triangles were clipped in
+        float64, its draws [(vao, first vertex, vertex count)]: the kept scene triangles
+        as contiguous runs of the scene's own VAO (or one indexed draw) and the clipped
+        pieces from the scene's scratch buffer (all maps' pieces in one upload)."""
+        from shadowcheck.raster.gbuffer import VERTEX_DTYPE
+
+        ctx = self.gl.ctx
+        plans, pieces, offset = [], [], 0
+        for space in spaces:
+            keep, fans = clip_large_triangles(self.rs.corners, self.rs.shape_ids, space, self.rs.bounding_spheres)
+            if keep is None:
+                plans.append(None)
+                continue
+            draws = []
+            edges = np.diff(np.concatenate([[0], keep.astype(np.int8), [0]]))
+            starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
+            if len(starts) <= self.MAX_RUNS:
+                vao = self.rs.vertex_array(prog, "depth")
+                draws += [(vao, 3 * int(a), 3 * int(b - a)) for a, b in zip(starts, ends)]
+            else:
+                kept = np.nonzero(keep)[0]
+                ibo = own(ctx.buffer((3 * kept[:, None] + np.arange(3)).astype(np.int32).tobytes()))
+                draws.append((own(self.rs.depth_subset_array(prog, ibo)), 0, 3 * len(kept)))
+            corners, ids = fans
+            if len(corners):
+                verts = np.zeros(3 * len(corners), VERTEX_DTYPE)
+                verts["position"] = corners.reshape(-1, 3)
+                verts["shape"] = np.repeat(ids, 3)
+                pieces.append(verts)
+                draws.append(("scratch", offset, len(verts)))
+                offset += len(verts)
+            plans.append(draws)
+        if pieces:
+            scratch = self.rs.scratch_vertex_array(prog, np.concatenate(pieces))
+            plans = [None if p is None else [(scratch if v == "scratch" else v, a, c) for v, a, c in p] for p in plans]
+        return plans
 
     # --- float64 report --------------------------------------------------------------------
 
