@@ -260,9 +260,9 @@ def rewrite_doc(results: dict, doc: Path = DOC) -> None:
                 body = RENDER[name](part)
             except Exception as exc:  # noqa: BLE001 - a table bug must not lose the run
                 body = f"(table of {name} could not be rendered: {type(exc).__name__}: {exc})"
-        pat = re.compile(rf"(<!-- BEGIN {name} -->\n).*?(\n<!-- END {name} -->)", re.S)
+        pat = re.compile(rf"(<!-- BEGIN {name} -->\n).*?(<!-- END {name} -->)", re.S)
         if pat.search(text):
-            text = pat.sub(lambda m: m.group(1) + body + m.group(2), text)
+            text = pat.sub(lambda m: m.group(1) + body + "\n" + m.group(2), text)
         else:
             text += f"\n<!-- BEGIN {name} -->\n{body}\n<!-- END {name} -->\n"
     m = results["machine"]
@@ -270,8 +270,8 @@ def rewrite_doc(results: dict, doc: Path = DOC) -> None:
                f"GL {results.get('gl', {}).get('renderer')}, Mitsuba {results.get('mitsuba', {}).get('mitsuba')} "
                f"`{results.get('mitsuba', {}).get('variant')}`, load average {results['load_start'][0]} at start, "
                f"{results['load_end'][0]} at end, {results['wall_s']:.0f} s in all; results file `{results['out']}`.")
-    pat = re.compile(r"(<!-- BEGIN run -->\n).*?(\n<!-- END run -->)", re.S)
-    text = pat.sub(lambda mm: mm.group(1) + summary + mm.group(2), text) if pat.search(text) else text + \
+    pat = re.compile(r"(<!-- BEGIN run -->\n).*?(<!-- END run -->)", re.S)
+    text = pat.sub(lambda mm: mm.group(1) + summary + "\n" + mm.group(2), text) if pat.search(text) else text + \
         f"\n<!-- BEGIN run -->\n{summary}\n<!-- END run -->\n"
     doc.write_text(text)
 
