@@ -81,7 +81,9 @@ CUBE_FACES = (
 class LightSpace:
     """One shadow map's matrices (float64).
 
-    kind: 'perspective' or 'orthographic' (how `proj` maps depth).
+    kind: 'perspective', 'orthographic' or 'lispsm' (a warped map: `proj` = fit @ warp
+    (@ frame @ the spot's projection for a spot light); near / far are then the fit's
+    depth planes in warped units, or the spot's own).
     view: (4, 4) scene frame -> light eye frame (OpenGL: looking along -z).
     proj: (4, 4) OpenGL clip matrix. near / far: its clip planes (eye-space distances
     along the light's -z axis). origin: (3,) the light position (perspective) or the
