@@ -180,7 +180,7 @@ class Instrument:
     MODULE_FUNCS = {
         ("shadowcheck.camera", "primary_rays"): "camera.primary_rays (numpy float64)",
         ("shadowcheck.camera", "eye_depth"): "camera.eye_depth",
-        ("shadowcheck.truth.trace", "_exceeds_a_neighbour"): "leak suspects (neighbour tests)",
+        ("shadowcheck.truth.trace", "_spikes"): "leak suspects (neighbour tests)",
         ("shadowcheck.truth.trace", "_differs_from_a_neighbour"): "leak suspects (neighbour tests)",
         ("shadowcheck.truth.ao", "sample_square"): "AO samples (sample_square: hash + Hammersley)",
         ("shadowcheck.truth.ao", "cosine_directions"): "AO directions (cosine_directions)",

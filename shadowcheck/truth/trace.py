@@ -21,12 +21,14 @@ Known limitation: Mitsuba 3.9 builds its Embree scene with RTC_SCENE_FLAG_NONE
 ray that passes exactly through a shared edge or vertex can slip through a
 mesh (seen: ~1 primary ray in 2e4 on a tessellated sphere, which then reports
 the far side). OptiX (cuda variants) intersects triangles watertightly. On the
-CPU `gbuffer` and `light` repair such leaks (see `_repair_leaks`): every pixel
-whose answer disagrees with a neighbour's (a depth jump, a lit/shadowed change)
-is traced again along a parallel ray moved by `LEAK_NUDGE_REL * scale`, and the
-nearer hit wins. A leak needs the ray to pass within a few ulps of an edge, so
-the moved ray does not leak again; a correct pixel's moved ray sees the same
-surface, except within the nudge distance of a true silhouette or shadow edge.
+CPU `gbuffer` and `light` repair such leaks (see `_repair_leaks`): pixels that
+look like a leak (a depth spike above both neighbours of an opposite pair, a
+lit/shadowed answer unlike a neighbour's) get four parallel twin rays
+`LEAK_NUDGE_REL * scale` away; if both twins of an opposite pair hit nearer,
+the ray ran between two hits and gets its own exact hit on the twin's
+triangle. A leak needs the ray to pass within a few ulps of an edge, so the
+twins do not leak again; at a true silhouette or shadow edge at most one twin
+of a pair crosses it, and the pixel keeps its answer.
 """
 
 from __future__ import annotations
@@ -83,9 +85,6 @@ _HALF_ULP = 2.0**-24  # float32 rounding error bound relative to |x|
 LEAK_NUDGE_REL = 1e-6
 # A pixel is a primary-ray suspect when its depth exceeds a neighbour's by this ratio.
 LEAK_DEPTH_JUMP = 1e-3
-# The original ray counts as passing through the twin's triangle when its
-# barycentrics are no further than this outside [0, 1] (it crosses an edge).
-LEAK_BARY_TOL = 1e-5
 
 # Rays per Dr.Jit wavefront: bounds the memory of one kernel launch (about
 # 100 bytes per ray) while keeping whole images (up to 4096 x 4096) in one go.
@@ -320,50 +319,66 @@ class TruthScene:
         reach = np.maximum(np.abs(tri).max(axis=(1, 2)), np.abs(receivers).max(axis=-1))
         return off_plane <= SHADOW_RAY_PLANE_ULPS * _HALF_ULP * reach
 
-    def _nudged(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
-        """Origins moved by LEAK_NUDGE_REL * scale perpendicular to their rays."""
+    def _twin_sides(self, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Two unit vectors perpendicular to each ray and to each other, diagonal to
+        the coordinate axes (so that neither runs along an axis-aligned edge)."""
         d = np.asarray(directions, np.float64)
         helper = np.where(np.abs(d[:, :1]) < 0.6, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-        side = np.cross(d, helper) + 0.5 * np.cross(d, np.cross(d, helper))  # diagonal to any axis-aligned edge
+        side = np.cross(d, helper) + 0.5 * np.cross(d, np.cross(d, helper))
         side /= np.linalg.norm(side, axis=-1, keepdims=True)
-        return np.asarray(origins, np.float64) + LEAK_NUDGE_REL * self.scale * side
+        return side, np.cross(d, side)
 
     def _repair_leaks(self, o, d, maxt, hits: RayHits, suspect: np.ndarray) -> RayHits:
-        """Re-trace suspect rays along nudged parallel rays. Where the twin finds a
-        nearer triangle, intersect the *original* ray with that triangle exactly
-        (float64) and keep it if the original ray passes through it (on its edge,
-        within LEAK_BARY_TOL): the leak is mended with the original ray's own hit,
-        and a grazing or silhouette twin that merely sees something else is ignored."""
+        """Mend rays that slipped through a shared edge.
+
+        Each suspect ray gets four parallel twins, LEAK_NUDGE_REL * scale away on
+        either side along two perpendicular directions. When both twins of one
+        opposite pair hit something clearly nearer than the ray did, at about the
+        same distance as each other, the ray ran between two rays that both hit
+        one surface: it leaked. It then gets its own exact
+        hit on the nearer twin's triangle plane (float64). At a true silhouette or
+        shadow edge at most one twin of each pair crosses it, so nothing changes.
+        """
         idx = np.flatnonzero(suspect)
         if idx.size == 0:
             return hits
         maxt = np.broadcast_to(np.asarray(maxt, np.float64), (len(o),))
-        again = self.intersect(self._nudged(o[idx], d[idx]), d[idx], maxt[idx])
-        cand = idx[again.hit & (again.t < hits.t[idx])]
-        prim2 = again.prim[again.hit & (again.t < hits.t[idx])]
-        if cand.size == 0:
+        oo, dd = np.asarray(o, np.float64)[idx], np.asarray(d, np.float64)[idx]
+        step = LEAK_NUDGE_REL * self.scale
+        sides = self._twin_sides(dd)
+        twins = [self.intersect(oo + sign * step * side, dd, maxt[idx]) for side in sides for sign in (1.0, -1.0)]
+        t_now = hits.t[idx]
+        nearer = [tw.hit & (tw.t < t_now * (1.0 - LEAK_DEPTH_JUMP)) for tw in twins]
+
+        def agree(a, b):  # both twins of a pair on one surface: about the same distance
+            with np.errstate(invalid="ignore"):  # inf - inf where both missed
+                close = np.abs(twins[a].t - twins[b].t) <= LEAK_DEPTH_JUMP * np.minimum(twins[a].t, twins[b].t)
+            return nearer[a] & nearer[b] & close
+
+        leaked = agree(0, 1) | agree(2, 3)
+        if not leaked.any():
             return hits
+        # The nearest twin hit among the qualifying ones gives the triangle to re-hit.
+        t_twins = np.stack([np.where(n, tw.t, np.inf) for n, tw in zip(nearer, twins)])
+        best = np.argmin(t_twins, axis=0)
+        prim2 = np.stack([tw.prim for tw in twins])[best, np.arange(len(idx))]
+        sel, prim2, oo, dd = idx[leaked], prim2[leaked], oo[leaked], dd[leaked]
         tri = self.triangles[prim2].astype(np.float64)
-        oo, dd = np.asarray(o, np.float64)[cand], np.asarray(d, np.float64)[cand]
         e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
         nrm = np.cross(e1, e2)
         with np.errstate(divide="ignore", invalid="ignore"):
             t_new = np.einsum("ij,ij->i", nrm, tri[:, 0] - oo) / np.einsum("ij,ij->i", nrm, dd)
             q = oo + t_new[:, None] * dd - tri[:, 0]
-            # barycentrics of q in the triangle (least squares on the two edges)
             g11, g12, g22 = (np.einsum("ij,ij->i", a, b) for a, b in ((e1, e1), (e1, e2), (e2, e2)))
             r1, r2 = np.einsum("ij,ij->i", q, e1), np.einsum("ij,ij->i", q, e2)
             den = g11 * g22 - g12 * g12
-            b1 = (g22 * r1 - g12 * r2) / den
-            b2 = (g11 * r2 - g12 * r1) / den
-        inside = (b1 >= -LEAK_BARY_TOL) & (b2 >= -LEAK_BARY_TOL) & (b1 + b2 <= 1.0 + LEAK_BARY_TOL)
-        nearer = np.isfinite(t_new) & (t_new > 0) & (t_new < hits.t[cand] * (1.0 - LEAK_DEPTH_JUMP))
-        ok = inside & nearer
-        sel = cand[ok]
+            b1 = np.clip((g22 * r1 - g12 * r2) / den, 0.0, 1.0)
+            b2 = np.clip((g11 * r2 - g12 * r1) / den, 0.0, 1.0 - b1)
+        ok = np.isfinite(t_new) & (t_new > 0) & (t_new < hits.t[sel])
+        sel = sel[ok]
         t, prim, uv = hits.t.copy(), hits.prim.copy(), hits.uv.copy()
-        t[sel] = t_new[ok]
-        prim[sel] = prim2[ok]
-        uv[sel] = np.stack([np.clip(b1[ok], 0.0, 1.0), np.clip(b2[ok], 0.0, 1.0)], -1)
+        t[sel], prim[sel] = t_new[ok], prim2[ok]
+        uv[sel] = np.stack([b1[ok], b2[ok]], -1)
         return RayHits(t, prim, uv)
 
     # -- truth
@@ -383,7 +398,7 @@ class TruthScene:
         maxt = (t_max - t_min).reshape(-1)
         hits = self.intersect(o, d, maxt, coherent=True)
         t_img = hits.t.reshape(h, w).astype(np.float64)
-        hits = self._repair_leaks(o, d, maxt, hits, _exceeds_a_neighbour(t_img, LEAK_DEPTH_JUMP).reshape(-1))
+        hits = self._repair_leaks(o, d, maxt, hits, _spikes(t_img, LEAK_DEPTH_JUMP).reshape(-1))
         hit = hits.hit
         pos = self.hit_points(hits)
         normal = np.zeros((len(d), 3))
@@ -473,10 +488,24 @@ def _neighbours(img: np.ndarray, fill):
     return np.stack([pad[1 + dy:1 + dy + h, 1 + dx:1 + dx + w] for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx])
 
 
-def _exceeds_a_neighbour(t: np.ndarray, ratio: float) -> np.ndarray:
-    """Pixels whose ray parameter is larger (or missing) by `ratio` than some neighbour's."""
-    nb = _neighbours(t, np.inf)
-    return np.any(t[None] > nb * (1.0 + ratio), axis=0)
+# Opposite neighbour offsets (dy, dx): N-S, W-E, NW-SE, NE-SW.
+_OPPOSITE = ((-1, 0), (0, -1), (-1, -1), (-1, 1))
+
+
+def _spikes(t: np.ndarray, ratio: float) -> np.ndarray:
+    """Pixels whose ray parameter is larger (or missing) by `ratio` than *both*
+    neighbours of some opposite pair: the signature of a ray that slipped through
+    a surface its neighbours hit. A receding floor or the far side of a silhouette
+    rises on one side only, so it is not flagged (a few hundred suspects, not
+    most of the image)."""
+    pad = np.pad(t, 1, constant_values=np.inf)
+    h, w = t.shape
+    out = np.zeros(t.shape, bool)
+    for dy, dx in _OPPOSITE:
+        a = pad[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
+        b = pad[1 - dy:1 - dy + h, 1 - dx:1 - dx + w]
+        out |= t > np.maximum(a, b) * (1.0 + ratio)
+    return out
 
 
 def _differs_from_a_neighbour(flag: np.ndarray, valid: np.ndarray) -> np.ndarray:
