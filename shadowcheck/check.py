@@ -607,13 +607,12 @@ def summary(results: list[CheckResult]) -> tuple[int, int, int]:
 
 
 def print_table(results: list[CheckResult], console=None, *, config_path: Path | None = None) -> None:
-    from rich.console import Console
     from rich.table import Table
 
     if console is None:
-        console = Console()
-        if not console.is_terminal:  # CI logs: wide enough that names and thresholds are not cut
-            console = Console(width=140)
+        from shadowcheck.table import make_console
+
+        console = make_console()
     table = Table(title=f"shadowcheck check{f' ({config_path})' if config_path else ''}", header_style="bold")
     for col, justify in (("check", "left"), ("threshold", "left"), ("measured", "right"), ("margin", "right"),
                          ("result", "center"), ("truth", "left")):
@@ -748,9 +747,9 @@ def _check_main(config, junit, markdown_path, reference, out_dir, report_dir, ru
             computed = 0
         print_table(results, console, config_path=cfg.path)
         if computed:
-            from rich.console import Console
+            from shadowcheck.table import make_console
 
-            (console or Console()).print(
+            (console or make_console()).print(
                 f"note: {computed} truth entr{'y was' if computed == 1 else 'ies were'} traced and stored in "
                 f"{store.root}; commit them so the next run reads them instead", markup=False, highlight=False)
         if junit:

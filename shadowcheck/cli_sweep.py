@@ -38,12 +38,12 @@ def sweep(sweep_file, out_dir, workers, scheduler, reference_dir, all_rows, no_i
     runs complete (DIR/results.jsonl, results.csv, runs/<run_id>/), so an
     interrupted sweep resumes where it stopped. Format: docs/sweeps.md.
     """
-    from rich.console import Console
+    from shadowcheck.table import make_console
 
     from shadowcheck import pareto
     from shadowcheck.sweep import run_sweep
 
-    console = Console()
+    console = make_console()
     report = run_sweep(sweep_file, out_dir, workers=workers, scheduler=scheduler, reference=reference_dir,
                        console=console, show_table=not all_rows, images=not no_images)
     if all_rows and report.rows:
@@ -68,7 +68,7 @@ def reference_list(reference_dir, verify, as_json):
     """List the store's entries with their metadata and state."""
     import json
 
-    from rich.console import Console
+    from shadowcheck.table import make_console
 
     from shadowcheck.reference import ReferenceStore
     from shadowcheck.reference_cli import list_entries, print_entries
@@ -78,7 +78,7 @@ def reference_list(reference_dir, verify, as_json):
     if as_json:
         click.echo(json.dumps([e.describe() | {"meta": e.meta} for e in entries], indent=1))
     else:
-        print_entries(entries, Console(), store.root)
+        print_entries(entries, make_console(), store.root)
     return 1 if verify and any(e.status != "ok" for e in entries) else 0
 
 
@@ -91,12 +91,12 @@ def reference_list(reference_dir, verify, as_json):
 def reference_build(inputs, width, height, workers, scheduler, reference_dir):
     """Compute the truth entries the given sweeps or scenes need (all sensors and
     lights of a scene file; the bundled scenes when nothing is given)."""
-    from rich.console import Console
+    from shadowcheck.table import make_console
 
     from shadowcheck.reference import ReferenceStore
     from shadowcheck.reference_cli import build
 
-    console = Console()
+    console = make_console()
     store = ReferenceStore(reference_dir)
     report, failed = build(inputs, store, width=width, height=height, workers=workers, scheduler=scheduler,
                            console=console)

@@ -113,10 +113,12 @@ def config_label(row: dict, options: list[str]) -> str:
 
 def print_summary(rows: list[dict], console=None, *, only_front: bool = True) -> None:
     """A rich table per group: the rows on either front (or all), fastest first."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = console or Console()
+    if console is None:
+        from shadowcheck.table import make_console
+
+        console = make_console()
     by_kind = defaultdict(list)
     for row in rows:
         by_kind[row.get("kind", "shadow")].append(row)

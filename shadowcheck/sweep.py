@@ -720,9 +720,9 @@ class _Progress:
 
 def _console(console):
     if console is None:
-        from rich.console import Console
+        from shadowcheck.table import make_console
 
-        console = Console()
+        console = make_console()
     return console
 
 

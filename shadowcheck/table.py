@@ -6,6 +6,12 @@ from rich.console import Console
 from rich.table import Table
 
 
+def make_console() -> Console:
+    """The terminal, or for logs and pipes a console wide enough that no column is cut."""
+    console = Console()
+    return console if console.is_terminal else Console(width=140)
+
+
 def _fmt(value) -> str:
     if isinstance(value, bool):
         return "yes" if value else "no"
@@ -15,7 +21,7 @@ def _fmt(value) -> str:
 
 
 def print_compare(record: dict, console: Console | None = None) -> None:
-    console = console or Console()
+    console = console or make_console()
     m, a, t = record["metrics"], record["alignment"], record["timing"]
     cfg = record["config"]
     title = (
