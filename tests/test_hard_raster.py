@@ -47,7 +47,7 @@ MAX_MISCLASSIFIED = {
     "grazing": 0.002,  # [0: the default slope bias removes all acne, even at 89.9 deg]
     "light_parallel_view": 0.004,  # [0.0011, the headlight spot]
     "light_behind_camera": 0.003,  # [0.0007]
-    "extreme_depth": 0.008,  # [0.0026: the 30 cm box's shadow is lost (peter-panning)] - lispsm: below
+    "extreme_depth": 0.008,  # [0.0026: the 30 cm box's shadow is lost (peter-panning)]
     "far_origin_1e4": 0.006,  # [0.0021]
     "far_origin_1e5": 0.006,  # [0.0021, the same pixels as 1e4]
     "thin_walls": 0.02,  # [0.0090: light leaks through the 5 mm wall's foot]
@@ -56,11 +56,9 @@ MAX_MISCLASSIFIED = {
     "degenerate": 0.006,  # [0.0020]
     "edge_on": 0.022,  # [0.0100, uniform]
 }
-#: Known raster failures, bounded where they stand (reported to the raster owner):
-#: LiSPSM on extreme_depth (near 0.01, far 1e5) puts most of the ground in acne
-#: (measured 0.312 for lispsm, 0.495 for lispsm-pssm).
-KNOWN_BAD = {("extreme_depth", "lispsm"): 0.45, ("extreme_depth", "lispsm-pssm"): 0.65}
-#: What a working method achieves on extreme_depth (uniform and pssm: 0.0025).
+#: What every method achieves on extreme_depth (near 0.01, far 1e5; measured below
+#: 0.0026 for all methods). LiSPSM used to put most of the ground in acne there
+#: (0.31 lispsm, 0.50 lispsm-pssm, before the raster's float64 pre-clipping).
 EXTREME_DEPTH_TARGET = 0.01
 
 FIELDS = ("visibility", "receiver_depth", "occluder_depth", "bias", "depth_per_world", "bias_world", "texel_world")
@@ -128,20 +126,21 @@ def test_finite_matrices_and_images_and_bounded_error(gl, name, j, method):
 
     metrics, _ = shadow_metrics(truth_gb, truths[j], raster, light)
     assert all(np.isfinite(metrics[k]) for k in ("misclassified_fraction", "ssim", "visibility_mae"))
-    bound = KNOWN_BAD.get((name, method), MAX_MISCLASSIFIED[name])
+    bound = MAX_MISCLASSIFIED[name]
     assert metrics["misclassified_fraction"] <= bound, (
         f"{name} light {j} {method}: misclassified {metrics['misclassified_fraction']:.4f} > {bound} "
         f"(acne {metrics['acne']}, peter-panning {metrics['peter_panning']}, aliasing {metrics['aliasing']})"
     )
 
 
-@pytest.mark.xfail(strict=True, reason="known raster issue (reported): LiSPSM acne on extreme_depth (near 0.01, far 1e5)")
 @pytest.mark.parametrize("method", ["lispsm", "lispsm-pssm"])
 def test_lispsm_handles_the_extreme_depth_range(gl, method):
+    """Regression: LiSPSM's warp over f/n = 1e7 once left 31-50 % of the pixels in acne."""
     from shadowcheck.raster.gbuffer import RasterScene
 
     sc, view, truth_gb, truths = scene_and_truth("extreme_depth")
     with RasterScene(gl, sc) as rs:
         raster = rs.shadow(view, sc.light(0), ShadowConfig(method=method, resolution=RESOLUTION))
     metrics, _ = shadow_metrics(truth_gb, truths[0], raster, sc.light(0))
+    assert metrics["acne"] <= 0.001 * metrics["evaluated_pixels"]
     assert metrics["misclassified_fraction"] <= EXTREME_DEPTH_TARGET

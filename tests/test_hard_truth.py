@@ -43,8 +43,9 @@ MIN_RAW_PRIMARY_LEAK = 5e-4
 #: ... and the G-buffer after its leak repair at most this fraction (measured 0).
 MAX_PRIMARY_LEAK = 1e-4
 #: Shadow rays aimed exactly through the sphere's shared vertices / edge midpoints
-#: (meridian planes, the worst case): fraction that the truth calls lit. Measured
-#: 34 / 25 858 = 1.3e-3 and 28 / 77 568 = 3.6e-4 (raw Embree any-hit: 8.0e-3, 9.4e-4).
+#: (meridian planes, the worst case; receivers in a 1 x N strip, so the image-based
+#: leak repair barely applies): fraction that the truth calls lit. Measured
+#: 82 / 25 858 = 3.2e-3 and 75 / 77 568 = 9.7e-4 (raw Embree any-hit: 8.0e-3, 9.4e-4).
 MAX_VERTEX_SHADOW_LEAK = 5e-3
 MAX_EDGE_SHADOW_LEAK = 2e-3
 #: Shadow rays from the wall behind the sphere towards a light on its axis: pixels
