@@ -28,9 +28,19 @@ diagonal), not `spawn_ray` (whose offset grows with |x|). The loader re-centres
 scenes on their bounding box, so |x| <= the extent and eps stays far above
 float32 rounding of the hit points (~6e-8 * extent).
 
-Rays are generated in numpy (deterministic, independent of chunking: every
-random number is a hash of (seed, pixel index, replicate or sample, dimension))
-and traced in chunks of at most `chunk_rays` rays.
+Rays are deterministic and independent of chunking: every random number is a
+hash of (seed, pixel index, replicate or sample, dimension); they are traced in
+chunks of at most `chunk_rays` rays. Two implementations of one estimator:
+`_trace_ao_drjit` (the default for a TruthScene or a Mitsuba scene with the
+'stratified' sequence) makes the rays, traces them and counts the unoccluded
+ones per (pixel, replicate) in Dr.Jit kernels, with the same float64 operations
+in the same order as the numpy reference `_trace_ao_numpy` (used for occlusion
+callables, the 'independent' sequence and `fast=False`): the same hash in
+UInt64, Hammersley points by bit reversal, float64 directions rounded once to
+float32, and the replicate means count / M_k and their statistics in numpy.
+tests/test_truth_fastpaths.py checks both array for array. (Dr.Jit's float64
+sin/cos may differ from libm's by an ulp of float64; rounded to float32 such a
+difference almost never survives: 0 of 2e6 rounded values differed.)
 """
 
 from __future__ import annotations
@@ -189,6 +199,7 @@ def trace_ao(
     extent: float | None = None,
     sequence: str = "stratified",
     chunk_rays: int = AO_CHUNK_RAYS,
+    fast: bool = True,
 ) -> AOTruth:
     """AO_R truth at the primary hits of a G-buffer.
 
@@ -214,6 +225,9 @@ def trace_ao(
         i.i.d. directions, only for measuring what stratification gains.
     chunk_rays : int
         At most this many rays are generated and traced at once.
+    fast : bool
+        Use the Dr.Jit implementation where it applies (a TruthScene or a Mitsuba
+        scene, 'stratified'); False forces the numpy reference (same answer).
 
     Returns
     -------
@@ -226,26 +240,42 @@ def trace_ao(
         raise ValueError(f"radius {radius}: must be a finite number > 0")
     if not (isinstance(samples, (int, np.integer)) and samples >= 1):
         raise ValueError(f"samples {samples}: must be an integer >= 1")
+    mi_scene = None  # what the Dr.Jit path traces
     if hasattr(target, "occluded") and hasattr(target, "scale"):  # a TruthScene
         occluded = target.occluded
         if extent is None:
             extent = float(target.scale)
+        if len(getattr(target, "triangles", ())) and hasattr(target, "mi_scene"):
+            mi_scene = target.mi_scene
     elif hasattr(target, "ray_test"):
         occluded = mitsuba_occluder(target)
         if extent is None:
             extent = scene_extent(target)
+        mi_scene = target
     else:
         occluded = target
         if extent is None:
             raise ValueError("extent is required when target is an occlusion callable")
     eps = ray_epsilon(extent)
+    if fast and sequence == "stratified" and mi_scene is not None:
+        return _trace_ao_drjit(mi_scene, gb, radius=radius, samples=samples, seed=seed, eps=eps, chunk_rays=chunk_rays)
+    return _trace_ao_numpy(occluded, gb, radius=radius, samples=samples, seed=seed, eps=eps, sequence=sequence,
+                           chunk_rays=chunk_rays)
 
+
+def _covered_pixels(gb: GBuffer) -> np.ndarray:
+    """Flat indices of the pixels that get AO: covered, finite position, unit normal."""
+    normal_ok = np.linalg.norm(np.nan_to_num(gb.normal.astype(np.float64)), axis=-1) > 0.5  # unit normals
+    covered = gb.covered & np.all(np.isfinite(gb.position), axis=-1) & normal_ok
+    return np.flatnonzero(covered.ravel())
+
+
+def _trace_ao_numpy(occluded: Occluder, gb: GBuffer, *, radius, samples, seed, eps, sequence, chunk_rays) -> AOTruth:
+    """The reference implementation of `trace_ao` (numpy rays, any occlusion query)."""
     h, w = gb.shape
     ao = np.full((h, w), np.nan, np.float32)
     stderr = np.full((h, w), np.nan, np.float32)
-    normal_ok = np.linalg.norm(np.nan_to_num(gb.normal.astype(np.float64)), axis=-1) > 0.5  # unit normals
-    covered = gb.covered & np.all(np.isfinite(gb.position), axis=-1) & normal_ok
-    pix = np.flatnonzero(covered.ravel())
+    pix = _covered_pixels(gb)
     if pix.size == 0:
         return AOTruth(ao=ao, stderr=stderr, radius=float(radius), samples=int(samples), seed=int(seed))
     pos_all = gb.position.reshape(-1, 3).astype(np.float64)
@@ -271,6 +301,124 @@ def trace_ao(
         ao_flat[idx] = means.mean(axis=1)
         if len(sizes) >= 2:
             se_flat[idx] = means.std(axis=1, ddof=1) / math.sqrt(len(sizes))
+        else:
+            se_flat[idx] = SINGLE_SAMPLE_STDERR
+    return AOTruth(ao=ao, stderr=stderr, radius=float(radius), samples=int(samples), seed=int(seed))
+
+
+# --------------------------------------------------------------------------- Dr.Jit implementation
+def _mix64_dr(dr, U64, x):
+    """`_mix64` on Dr.Jit UInt64 (wraps mod 2^64)."""
+    x = (x ^ (x >> 30)) * U64(int(_M1))
+    x = (x ^ (x >> 27)) * U64(int(_M2))
+    return x ^ (x >> 31)
+
+
+def _reverse_bits32(v):
+    """Bit reversal of UInt32 values (radical inverse base 2 = reverse / 2^32, exact in float64)."""
+    v = ((v >> 1) & 0x55555555) | ((v & 0x55555555) << 1)
+    v = ((v >> 2) & 0x33333333) | ((v & 0x33333333) << 2)
+    v = ((v >> 4) & 0x0F0F0F0F) | ((v & 0x0F0F0F0F) << 4)
+    v = ((v >> 8) & 0x00FF00FF) | ((v & 0x00FF00FF) << 8)
+    return (v >> 16) | (v << 16)
+
+
+def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_rays) -> AOTruth:
+    """`trace_ao` ('stratified') with rays made, traced and counted in Dr.Jit kernels.
+
+    Ray r of a chunk serves pixel r // N, sample s = r % N of replicate k; every
+    float64 operation is the numpy reference's, in its order (sample_square,
+    cosine_directions, orthonormal_basis, the basis product, x + eps n rounded
+    once to float32). Unoccluded rays are counted per (pixel, replicate) by an
+    integer scatter-add; count / M_k is exactly numpy's mean of the 0/1
+    visibilities, and the replicate statistics are computed in numpy as there.
+    """
+    import drjit as dr
+
+    from shadowcheck.truth import variant
+
+    mi = variant.mitsuba()
+    F64, F32, U32, U64 = mi.Float64, mi.Float, mi.UInt32, mi.UInt64
+    h, w = gb.shape
+    ao = np.full((h, w), np.nan, np.float32)
+    stderr = np.full((h, w), np.nan, np.float32)
+    pix = _covered_pixels(gb)
+    if pix.size == 0:
+        return AOTruth(ao=ao, stderr=stderr, radius=float(radius), samples=int(samples), seed=int(seed))
+    samples = int(samples)
+    sizes = replicate_sizes(samples)
+    K = len(sizes)
+    bounds = np.cumsum([0] + sizes)
+    m_per_col = np.asarray(sizes, np.float64)
+    with np.errstate(over="ignore"):
+        h0 = int(_mix64(np.uint64(seed) * _GOLDEN + np.uint64(0x632BE59BD9B4E019)))
+    golden = int(_GOLDEN)
+    pos_all = gb.position.reshape(-1, 3)
+    nrm_all = gb.normal.reshape(-1, 3)
+    per_chunk = max(1, int(chunk_rays) // samples)
+    ao_flat = ao.reshape(-1)
+    se_flat = stderr.reshape(-1)
+    # Scene constants as opaque values: one compiled kernel for every scene and seed.
+    eps_d = dr.opaque(F64, float(eps))
+    h0_d = dr.opaque(U64, h0)
+    maxt_d = dr.opaque(F32, float(np.float32(radius)))
+
+    def hash_uniform_dr(*keys):
+        hh = U64(h0_d)
+        for k in keys:
+            hh = _mix64_dr(dr, U64, hh ^ (k * U64(golden) + U64(1)))
+        return F64(hh >> 11) * (1.0 / (1 << 53))
+
+    for start in range(0, pix.size, per_chunk):
+        idx = pix[start:start + per_chunk]
+        count = len(idx)
+        pos_d = [F32(np.ascontiguousarray(pos_all[idx, c])) for c in range(3)]
+        nrm_d = [F32(np.ascontiguousarray(nrm_all[idx, c])) for c in range(3)]
+        pix_d = U64(idx.astype(np.uint64))
+        r = dr.arange(U32, count * samples)
+        p = r // samples
+        s = r % samples
+        k = U32(0)
+        for b in bounds[1:-1]:
+            k += dr.select(s >= int(b), U32(1), U32(0))
+        kb = dr.gather(U32, U32(bounds[:-1].astype(np.uint32)), k)
+        m = F64(dr.gather(U32, U32(np.asarray(sizes, np.uint32)), k))
+        j = s - kb
+        # sample_square: Hammersley ((j + 1/2) / M_k, radical_inverse_2(j)) + hash rotation, mod 1
+        pixel = dr.gather(U64, pix_d, p)
+        k64 = U64(k)
+        u1 = (F64(j) + 0.5) / m + hash_uniform_dr(pixel, k64, U64(0))
+        u2 = F64(_reverse_bits32(j)) * (1.0 / 4294967296.0) + hash_uniform_dr(pixel, k64, U64(1))
+        u1 = u1 - dr.floor(u1)
+        u2 = u2 - dr.floor(u2)
+        # the normal, normalised as np.linalg.norm does ((x^2 + y^2) + z^2), and its basis
+        nx, ny, nz = (F64(dr.gather(F32, c, p)) for c in nrm_d)
+        norm = dr.sqrt(nx * nx + ny * ny + nz * nz)
+        nx, ny, nz = nx / norm, ny / norm, nz / norm
+        sign = dr.select(nz >= 0.0, 1.0, -1.0)
+        a = -1.0 / (sign + nz)
+        bb = nx * ny * a
+        tx, ty, tz = 1.0 + sign * nx * nx * a, sign * bb, -sign * nx
+        bx, by, bz = bb, sign + ny * ny * a, -ny
+        # cosine_directions
+        rr = dr.sqrt(u1)
+        phi = float(2.0 * np.pi) * u2  # the reference's (2 pi) * u2, a Python float (not np.float64 * array)
+        lx, ly, lz = rr * dr.cos(phi), rr * dr.sin(phi), dr.sqrt(dr.maximum(0.0, 1.0 - u1))
+        d = mi.Vector3f(F32(lx * tx + ly * bx + lz * nx), F32(lx * ty + ly * by + lz * ny),
+                        F32(lx * tz + ly * bz + lz * nz))
+        px, py, pz = (F64(dr.gather(F32, c, p)) for c in pos_d)
+        o = mi.Point3f(F32(px + eps_d * nx), F32(py + eps_d * ny), F32(pz + eps_d * nz))
+        ray = mi.Ray3f(o, d)
+        ray.maxt = F32(maxt_d)
+        hit = mi_scene.ray_test(ray)
+        seen = dr.zeros(U32, count * K)
+        dr.scatter_reduce(dr.ReduceOp.Add, seen, dr.select(hit, U32(0), U32(1)), p * K + k)
+        dr.eval(seen)
+        means = np.array(seen, dtype=np.float64).reshape(count, K) / m_per_col
+        del seen, hit, ray, o, d
+        ao_flat[idx] = means.mean(axis=1)
+        if K >= 2:
+            se_flat[idx] = means.std(axis=1, ddof=1) / math.sqrt(K)
         else:
             se_flat[idx] = SINGLE_SAMPLE_STDERR
     return AOTruth(ao=ao, stderr=stderr, radius=float(radius), samples=int(samples), seed=int(seed))
