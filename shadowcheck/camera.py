@@ -33,14 +33,18 @@ def tan_half_fov(view: View) -> tuple[float, float]:
     return tx, tx / view.aspect
 
 
-def primary_rays(view: View) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def primary_rays(view: View, rows=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Rays through every pixel centre, in the scene frame.
 
     Returns origins (H, W, 3), unit directions (H, W, 3), and the ray-parameter
     range (t_min, t_max), each (H, W), that corresponds to the near and far
     clip planes (which clip on the distance along the view axis, like GL).
+    rows: only these image rows (an index array; (len(rows), W, ...) outputs,
+    the same values as those rows of the whole image).
     """
     sx, sy = film_samples(view.width, view.height)
+    if rows is not None:
+        sx, sy = sx[rows], sy[rows]
     m = view.to_world
     m3 = m[:3, :3]
     if view.kind == "perspective":

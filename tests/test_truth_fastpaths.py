@@ -62,3 +62,42 @@ def test_ao_fast_path_chunking_and_mitsuba_scene_target(scene_gbuffer):
     b = tao.trace_ao(ts.mi_scene, gb, radius=radius, samples=24, seed=2, fast=False)
     assert_same_ao(a, b)
     assert extent > 0
+
+
+# --------------------------------------------------------------------------- gbuffer
+GB_SCENES = ["spot_box_sphere.xml", "long_view.xml", "thin_touching.xml", "room_point.xml", "hard/far_origin_1e5.xml",
+             "hard/edge_on.xml", "hard/grazing.xml", "hard/extreme_depth.xml", "hard/degenerate.xml"]
+
+
+def assert_same_gbuffer(a, b):
+    np.testing.assert_array_equal(a.shape_id, b.shape_id)
+    np.testing.assert_array_equal(a.depth, b.depth)
+    np.testing.assert_array_equal(a.position, b.position)
+    np.testing.assert_array_equal(a.normal, b.normal)
+
+
+@pytest.mark.parametrize("name", GB_SCENES)
+@pytest.mark.parametrize("size", [(97, 61), (320, 240)])
+def test_gbuffer_fast_path_is_the_numpy_reference(name, size):
+    from shadowcheck import camera
+    from shadowcheck.truth import fast
+
+    scene = load_scene(str(SCENES / name))
+    with TruthScene(scene) as ts:
+        for k in range(len(scene.views)):
+            view = scene.view(k).resized(*size)
+            if view.kind != "perspective":
+                continue
+            assert fast._pick_ray_form(ts, view) is not None  # Dr.Jit makes numpy's rays bit for bit
+            assert_same_gbuffer(ts.gbuffer(view), ts._gbuffer_numpy(view))
+
+
+def test_camera_rows_are_rows_of_the_image():
+    from shadowcheck import camera
+
+    view = load_scene(str(SCENES / "spot_box_sphere.xml")).view(0).resized(64, 48)
+    full = camera.primary_rays(view)
+    rows = np.array([0, 17, 47])
+    part = camera.primary_rays(view, rows)
+    for a, b in zip(full, part):
+        np.testing.assert_array_equal(a[rows], b)

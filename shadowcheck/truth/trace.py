@@ -295,7 +295,8 @@ class TruthScene:
             oa = o[active] + start[active, None] * d[active]
             hits = self.intersect(oa, d[active], np.maximum(maxt[active] - start[active], 0.0))
             h = hits.hit & (maxt[active] > start[active])
-            spurious = h & self._through_receiver(receivers[active], hits.prim)
+            spurious = h.copy()  # the receiver-plane test only where there is a hit
+            spurious[h] = self._through_receiver(receivers[active[h]], hits.prim[h])
             real = h & ~spurious
             idx = active[real]
             t_out[idx] = start[idx] + hits.t[real]
@@ -314,10 +315,19 @@ class TruthScene:
         """(N,) bool: does triangle prim[i] (>= 0) lie in a plane through receivers[i],
         within SHADOW_RAY_PLANE_ULPS float32 half-ulps of the larger of their coordinates?"""
         prim = np.maximum(prim, 0)
-        tri = self.triangles[prim]
-        off_plane = np.abs(np.einsum("ij,ij->i", self.face_normals[prim], receivers - tri[:, 0].astype(np.float64)))
-        reach = np.maximum(np.abs(tri).max(axis=(1, 2)), np.abs(receivers).max(axis=-1))
+        v0, tri_reach = self._plane_data()
+        off_plane = np.abs(np.einsum("ij,ij->i", self.face_normals[prim], receivers - v0[prim]))
+        reach = np.maximum(tri_reach[prim], np.abs(receivers).max(axis=-1))
         return off_plane <= SHADOW_RAY_PLANE_ULPS * _HALF_ULP * reach
+
+    def _plane_data(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per triangle, cached: the first corner in float64 (N, 3) and the largest
+        |coordinate| of its corners (N,) float32, for `_through_receiver`."""
+        data = self.__dict__.get("_plane_cache")
+        if data is None:
+            data = (self.triangles[:, 0].astype(np.float64), np.abs(self.triangles).max(axis=(1, 2)))
+            self.__dict__["_plane_cache"] = data
+        return data
 
     def _twin_sides(self, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Two unit vectors perpendicular to each ray and to each other, diagonal to
@@ -390,7 +400,18 @@ class TruthScene:
         return trace_ao(self, gbuffer, radius=radius, samples=samples, seed=seed, **options)
 
     def gbuffer(self, view: View) -> GBuffer:
-        """Primary hits through every pixel centre of `view` (one wavefront)."""
+        """Primary hits through every pixel centre of `view` (one wavefront).
+
+        Perspective views run in Dr.Jit kernels (`shadowcheck.truth.fast.gbuffer`,
+        the same answer as `_gbuffer_numpy`, the reference, which serves the rest)."""
+        if view.kind == "perspective" and len(self.triangles) and 0 < view.width * view.height <= MAX_WAVEFRONT:
+            from shadowcheck.truth import fast
+
+            return fast.gbuffer(self, view)
+        return self._gbuffer_numpy(view)
+
+    def _gbuffer_numpy(self, view: View) -> GBuffer:
+        """The reference implementation of `gbuffer` (numpy float64 around `intersect`)."""
         h, w = view.height, view.width
         origins, dirs, t_min, t_max = camera.primary_rays(view)
         o = (origins + dirs * t_min[..., None]).reshape(-1, 3)
@@ -462,7 +483,8 @@ class TruthScene:
             suspect_img = traced_img & _differs_from_a_neighbour(blocked_img, traced_img)
             repaired = self._repair_leaks(o, d, maxt, hits, suspect_img[traced_img])
             changed = (repaired.prim != hits.prim) & repaired.hit
-            keep = changed & ~self._through_receiver(pt, repaired.prim)  # a mended hit is an occluder, never the receiver's plane
+            keep = changed.copy()  # a mended hit is an occluder, never the receiver's plane
+            keep[changed] = ~self._through_receiver(pt[changed], repaired.prim[changed])
             if changed.any():
                 t, prim, uv = hits.t.copy(), hits.prim.copy(), hits.uv.copy()
                 t[keep], prim[keep], uv[keep] = repaired.t[keep], repaired.prim[keep], repaired.uv[keep]
