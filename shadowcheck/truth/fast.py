@@ -49,35 +49,51 @@ def _world_dir(dr, m, lx, ly, row, fused):
     return lx * m[row][0] + ly * m[row][1] + m[row][2]
 
 
-def _perspective_rays(ts, view, rows_idx, fused):
-    """float64 (o, d, maxt, t_min-free) rays of the given flat pixel indices (UInt32),
-    as camera.primary_rays + gbuffer compute them: o = eye + d t_min, maxt = t_max - t_min."""
+def _view_constants(ts, view):
+    """The view's float64 constants as one opaque Dr.Jit array (one upload per call,
+    and no kernel is recompiled for another view)."""
+    mt = view.to_world
+    tx, ty = camera.tan_half_fov(view)
+    ox, oy = view.principal_point
+    vals = [mt[r, c] for r in range(3) for c in range(4)] + [tx, ty, ox, oy, view.width, view.height, view.near, view.far]
+    return ts.mitsuba.Float64(np.asarray(vals, np.float64))
+
+
+def _perspective_rays(ts, view, rows_idx, fused, consts=None):
+    """float64 rays (o, d, maxt) of the given flat pixel indices (UInt32), as
+    camera.primary_rays + gbuffer compute them: o = eye + d t_min, maxt = t_max - t_min."""
     import drjit as dr
 
     mi = ts.mitsuba
     F64, U32 = mi.Float64, mi.UInt32
-    w, h = view.width, view.height
-    mt = view.to_world
-    tx, ty = camera.tan_half_fov(view)
-    ox, oy = view.principal_point
-    op = lambda v: dr.opaque(F64, float(v))  # noqa: E731
-    m = [[op(mt[r, c]) for c in range(3)] for r in range(3)]
-    wi = dr.opaque(U32, w)
+    if consts is None:
+        consts = _view_constants(ts, view)
+
+    def cst(k):
+        return dr.gather(F64, consts, U32(k))
+
+    m = [[cst(4 * r + c) for c in range(3)] for r in range(3)]
+    eye = [cst(4 * r + 3) for r in range(3)]
+    tx, ty, ox, oy, wf, hf, near, far = (cst(12 + k) for k in range(8))
+    wi = U32(wf)
     i, j = rows_idx % wi, rows_idx // wi
-    sx = (F64(i) + 0.5) / F64(wi)
-    sy = (F64(j) + 0.5) / op(h)
-    lx = (1.0 - 2.0 * (sx + op(ox))) * op(tx)
-    ly = (1.0 - 2.0 * (sy + op(oy))) * op(ty)
+    sx = (F64(i) + 0.5) / wf
+    sy = (F64(j) + 0.5) / hf
+    lx = (1.0 - 2.0 * (sx + ox)) * tx
+    ly = (1.0 - 2.0 * (sy + oy)) * ty
     wx, wy, wz = (_world_dir(dr, m, lx, ly, r, fused) for r in range(3))
     per_z = dr.sqrt(wx * wx + wy * wy + wz * wz)
     d = [wx / per_z, wy / per_z, wz / per_z]
-    t_min = op(view.near) * per_z
-    t_max = op(view.far) * per_z
-    o = [op(mt[r, 3]) + d[r] * t_min for r in range(3)]
+    t_min = near * per_z
+    t_max = far * per_z
+    o = [eye[r] + d[r] * t_min for r in range(3)]
     return o, d, t_max - t_min
 
 
-def _pick_ray_form(ts, view):
+_FORMS = [True, False]  # the form that matched last is tried first
+
+
+def _pick_ray_form(ts, view, consts=None):
     """True/False: the fused/plain form reproduces camera.primary_rays bit for bit on
     probe rows; None: neither does (then numpy's rays are uploaded)."""
     import drjit as dr
@@ -90,13 +106,15 @@ def _pick_ray_form(ts, view):
     ref_d = dirs.reshape(-1, 3)
     ref_m = (t_max - t_min).reshape(-1)
     flat = (rows[:, None] * w + np.arange(w)[None, :]).reshape(-1).astype(np.uint32)
-    for fused in (True, False):
-        o, d, maxt = _perspective_rays(ts, view, mi.UInt32(flat), fused)
+    for fused in list(_FORMS):
+        o, d, maxt = _perspective_rays(ts, view, mi.UInt32(flat), fused, consts)
         dr.eval(o, d, maxt)
         same = (np.array_equal(np.stack([np.array(c) for c in o], -1), ref_o)
                 and np.array_equal(np.stack([np.array(c) for c in d], -1), ref_d)
                 and np.array_equal(np.array(maxt), ref_m))
         if same:
+            if _FORMS[0] != fused:
+                _FORMS.reverse()
             return fused
     return None
 
@@ -112,7 +130,8 @@ def gbuffer(ts, view) -> GBuffer:
     h, w = view.height, view.width
     n = h * w
     buf = _buffers(ts)
-    form = _pick_ray_form(ts, view)
+    consts = _view_constants(ts, view)
+    form = _pick_ray_form(ts, view, consts)
     if form is None:
         origins, dirs, t_min, t_max = camera.primary_rays(view)
         o64 = (origins + dirs * t_min[..., None]).reshape(-1, 3)
@@ -121,9 +140,15 @@ def gbuffer(ts, view) -> GBuffer:
         d = [F64(np.ascontiguousarray(d64[:, c])) for c in range(3)]
         maxt = F64((t_max - t_min).reshape(-1))
         del origins, dirs, t_min, t_max, o64, d64
+        dr.eval(o, d, maxt)
+
+        def rays_of(sel):  # float64 rays of the pixels sel (UInt32), for the leak repair and the normals' flip
+            return ([dr.gather(F64, c, sel) for c in o], [dr.gather(F64, c, sel) for c in d], dr.gather(F64, maxt, sel))
     else:
-        o, d, maxt = _perspective_rays(ts, view, dr.arange(U32, n), form)
-    dr.eval(o, d, maxt)  # float64 rays: the leak repair and the normals' flip use them
+        def rays_of(sel):  # recomputed (the same operations, so the same values) instead of stored
+            return _perspective_rays(ts, view, sel, form, consts)
+
+        o, d, maxt = rays_of(dr.arange(U32, n))
     ray = mi.Ray3f(mi.Point3f(*(F32(c) for c in o)), mi.Vector3f(*(F32(c) for c in d)))
     ray.maxt = F32(maxt)
     pi = ts.mi_scene.ray_intersect_preliminary(ray, coherent=mi.Bool(True))
@@ -151,7 +176,8 @@ def gbuffer(ts, view) -> GBuffer:
     sidx = dr.compress(suspect)
     count = dr.width(sidx)
     if count:
-        g = [dr.gather(type(c), c, sidx) for c in (*o, *d, maxt, t, prim, b1, b2)]
+        so, sd, sm = rays_of(U32(sidx))
+        g = [*so, *sd, sm] + [dr.gather(type(c), c, sidx) for c in (t, prim, b1, b2)]
         dr.eval(*g)
         g = [np.array(x) for x in g]
         hits = RayHits(g[7], g[8].astype(np.int64), np.stack(g[9:11], -1).astype(np.float32))
@@ -166,16 +192,19 @@ def gbuffer(ts, view) -> GBuffer:
     v = [[F64(dr.gather(F32, buf["tri"], pidx * 9 + (3 * k + c), hit)) for c in range(3)] for k in range(3)]
     pos = [(1.0 - c1 - c2) * v[0][c] + c1 * v[1][c] + c2 * v[2][c] for c in range(3)]
     nrm = [dr.gather(F64, buf["nrm"], pidx * 3 + c, hit) for c in range(3)]
+    d = rays_of(dr.arange(U32, n))[1]
     flip = (nrm[0] * d[0] + nrm[1] * d[1] + nrm[2] * d[2]) > 0.0
     nrm = [dr.select(hit, F32(dr.select(flip, -x, x)), 0.0) for x in nrm]
-    rel = [pos[c] - dr.opaque(F64, float(view.eye[c])) for c in range(3)]
+    rel = [pos[c] - dr.gather(F64, consts, U32(4 * c + 3)) for c in range(3)]  # view.eye = to_world[:3, 3]
     depth = dr.select(hit, F32(dr.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])), dr.inf)
     pos = [dr.select(hit, F32(x), dr.nan) for x in pos]
     sid = dr.select(hit, dr.gather(I32, buf["ids"], pidx, hit), -1)
-    dr.eval(depth, pos, nrm, sid)
-
-    def vec(a):
-        return np.stack([np.array(x) for x in a], -1).reshape(h, w, 3)
-
-    return GBuffer(depth=np.array(depth).reshape(h, w), position=vec(pos), normal=vec(nrm),
-                   shape_id=np.array(sid).reshape(h, w))
+    # positions and normals interleaved in the kernel: one copy each into (H, W, 3)
+    pos3, nrm3 = dr.empty(F32, 3 * n), dr.empty(F32, 3 * n)
+    at = dr.arange(U32, n) * 3
+    for c in range(3):
+        dr.scatter(pos3, pos[c], at + c)
+        dr.scatter(nrm3, nrm[c], at + c)
+    dr.eval(depth, pos3, nrm3, sid)
+    return GBuffer(depth=np.array(depth).reshape(h, w), position=np.array(pos3).reshape(h, w, 3),
+                   normal=np.array(nrm3).reshape(h, w, 3), shape_id=np.array(sid).reshape(h, w))

@@ -292,9 +292,10 @@ class TruthScene:
         start = np.zeros(len(o))  # distance already travelled along d
         active = np.arange(len(o))
         for k in range(SHADOW_RAY_MAX_SKIPS + 1):
-            oa = o[active] + start[active, None] * d[active]
-            hits = self.intersect(oa, d[active], np.maximum(maxt[active] - start[active], 0.0))
-            h = hits.hit & (maxt[active] > start[active])
+            sel = slice(None) if k == 0 else active  # every ray at first: views, not gathered copies
+            oa = o[sel] + start[sel, None] * d[sel]
+            hits = self.intersect(oa, d[sel], np.maximum(maxt[sel] - start[sel], 0.0))
+            h = hits.hit & (maxt[sel] > start[sel])
             spurious = h.copy()  # the receiver-plane test only where there is a hit
             spurious[h] = self._through_receiver(receivers[active[h]], hits.prim[h])
             real = h & ~spurious
@@ -306,7 +307,7 @@ class TruthScene:
                 break
             # Go on from just past the discarded hit (a step that grows, so float32
             # rounding of the new origin cannot stall the ray).
-            step = (2.0**k) * _HALF_ULP * np.abs(oa[spurious]).max(axis=-1)
+            step = (2.0**k) * _HALF_ULP * _absmax3(oa[spurious])
             active = active[spurious]
             start[active] += np.maximum(hits.t[spurious].astype(np.float64), step)
         return RayHits(t_out, prim_out, uv_out)
@@ -317,7 +318,7 @@ class TruthScene:
         prim = np.maximum(prim, 0)
         v0, tri_reach = self._plane_data()
         off_plane = np.abs(np.einsum("ij,ij->i", self.face_normals[prim], receivers - v0[prim]))
-        reach = np.maximum(tri_reach[prim], np.abs(receivers).max(axis=-1))
+        reach = np.maximum(tri_reach[prim], _absmax3(receivers))
         return off_plane <= SHADOW_RAY_PLANE_ULPS * _HALF_ULP * reach
 
     def _plane_data(self) -> tuple[np.ndarray, np.ndarray]:
@@ -451,7 +452,7 @@ class TruthScene:
             to_light = np.broadcast_to(-np.asarray(light.direction, np.float64), p.shape)
         elif light.kind in ("point", "spot"):
             to_light = np.asarray(light.position, np.float64) - p
-            to_light = to_light / np.linalg.norm(to_light, axis=-1, keepdims=True)
+            to_light = to_light / _norm3(to_light)[:, None]
         else:
             raise ValueError(f"unknown light kind {light.kind!r}")
         with np.errstate(invalid="ignore"):
@@ -465,20 +466,20 @@ class TruthScene:
         trace = ~facing & ~outside
         if trace.any():
             pt = p[trace]
-            o = pt + (SHADOW_RAY_BASE_ULPS * _HALF_ULP * np.abs(pt).max(axis=-1))[:, None] * n[trace]
+            o = pt + (SHADOW_RAY_BASE_ULPS * _HALF_ULP * _absmax3(pt))[:, None] * n[trace]
             if light.kind == "directional":
                 d = np.ascontiguousarray(to_light[trace])
                 maxt = np.full(len(o), 2.0 * self.scale + 1.0)
             else:
                 d = np.asarray(light.position, np.float64) - o
-                length = np.linalg.norm(d, axis=-1)
+                length = _norm3(d)
                 d = d / length[:, None]
                 maxt = length * (1.0 - SHADOW_RAY_END_REL)
             hits = self._shadow_hits(pt, o, d, maxt)
             # Leak repair on pixels whose lit/shadowed answer differs from a neighbour's.
             blocked_img = np.zeros(shape, bool)
             traced_img = np.zeros(shape, bool)
-            traced_img[np.flatnonzero(cov.reshape(-1))[trace] // shape[1], np.flatnonzero(cov.reshape(-1))[trace] % shape[1]] = True
+            traced_img.reshape(-1)[np.flatnonzero(cov.reshape(-1))[trace]] = True  # a view: traced_img is contiguous
             blocked_img[traced_img] = hits.hit
             suspect_img = traced_img & _differs_from_a_neighbour(blocked_img, traced_img)
             repaired = self._repair_leaks(o, d, maxt, hits, suspect_img[traced_img])
@@ -491,8 +492,8 @@ class TruthScene:
                 hits = RayHits(t, prim, uv)
             blocked = hits.hit
             dist = np.full(len(o), np.inf)
-            dist[blocked] = np.linalg.norm(
-                o[blocked] + hits.t[blocked, None].astype(np.float64) * d[blocked] - pt[blocked], axis=-1
+            dist[blocked] = _norm3(
+                o[blocked] + hits.t[blocked, None].astype(np.float64) * d[blocked] - pt[blocked]
             )
             tsub = np.where(blocked, SHADOWED, LIT).astype(np.uint8)
             sub[trace] = tsub
@@ -501,6 +502,19 @@ class TruthScene:
             occ[cov] = occ_sub.astype(np.float32)
         state[cov] = sub
         return LightTruth(state=state, occluder_distance=occ)
+
+
+def _absmax3(x: np.ndarray) -> np.ndarray:
+    """np.abs(x).max(axis=-1) of (N, 3) arrays, the same values (max is exact), ~10x
+    faster (numpy's reduction over a length-3 axis runs one tiny loop per row)."""
+    a = np.abs(x)
+    return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
+
+
+def _norm3(x: np.ndarray) -> np.ndarray:
+    """np.linalg.norm(x, axis=-1) of (N, 3) arrays, bit for bit (numpy sums the squares
+    in order, tests/test_truth_fastpaths.py checks it), ~4x faster."""
+    return np.sqrt((x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1]) + x[:, 2] * x[:, 2])
 
 
 def _neighbours(img: np.ndarray, fill):
