@@ -8,7 +8,6 @@ rendering code itself. The truth is looked up in the reference store under
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +17,7 @@ import numpy as np
 from shadowcheck.buffers import AOTruth, GBuffer, Truth
 from shadowcheck.config import AOTruthConfig, SSAOConfig
 from shadowcheck.errors import InputError
+from shadowcheck.jsonio import dumps
 from shadowcheck.metrics.alignment import alignment
 from shadowcheck.metrics.ao import ao_metrics
 from shadowcheck.provenance import machine, package_versions
@@ -206,25 +206,3 @@ def write_outputs(out_dir, record: dict, outputs: dict) -> list[Path]:
     written.append(out_dir / "result.json")
     return written
 
-
-def _json_default(value):
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
-def _finite(value):
-    """nan / inf -> None, so that the JSON is standard (json.dumps would write NaN)."""
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
-
-
-def dumps(record: dict) -> str:
-    return json.dumps(_finite(record), indent=2, default=_json_default)

@@ -114,7 +114,7 @@ def _shadow_options(f):
     return f
 
 
-def _config_from(kwargs) -> "ShadowConfig":
+def _config_from(kwargs):
     from shadowcheck.config import ShadowConfig
 
     return ShadowConfig(

@@ -6,7 +6,6 @@ rendering code itself.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +16,7 @@ from shadowcheck import images
 from shadowcheck.buffers import LIT, SHADOWED, STATE_NAMES, GBuffer, LightTruth, ShadowRaster, Truth
 from shadowcheck.config import ShadowConfig
 from shadowcheck.errors import InputError
+from shadowcheck.jsonio import dumps
 from shadowcheck.metrics.alignment import alignment
 from shadowcheck.metrics.shadow import shadow_metrics
 from shadowcheck.provenance import machine, package_versions
@@ -192,19 +192,8 @@ def write_outputs(out_dir: Path, view_light, truth_gb: GBuffer, truth_light: Lig
     m = np.where(pixel_images["mask"], pixel_images["aliasing_factor"], np.nan)
     images.save_heatmap(out_dir / "aliasing_factor.png", m, label="screen pixels per shadow-map texel (m)")
     written.append(out_dir / "aliasing_factor.png")
-    data = json.dumps(record, indent=2, default=_json_default).encode()
+    data = dumps(record).encode()
     write_atomic(out_dir / "result.json", lambda f: f.write(data))
     written.append(out_dir / "result.json")
     return written
 
-
-def _json_default(value):
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
-def dumps(record: dict) -> str:
-    return json.dumps(record, indent=2, default=_json_default)

@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from shadowcheck import jsonio
+
 from shadowcheck.errors import InputError
 from shadowcheck.truth_file import write_atomic
 
@@ -38,19 +40,9 @@ LOCK_FILE = ".lock"
 LEADING_COLUMNS = ("run_id", "kind", "scene", "sensor", "light", "light_type", "width", "height")
 
 
-def _json_default(value):
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
 def dumps_row(row: dict) -> str:
     """One row as one line of JSON (no newline inside; NaN/Infinity as Python's json writes them)."""
-    return json.dumps(row, default=_json_default, separators=(",", ":"), sort_keys=False)
+    return json.dumps(row, default=jsonio.default, separators=(",", ":"), sort_keys=False)
 
 
 def flatten(row: dict, prefix: str = "") -> dict:
@@ -62,7 +54,7 @@ def flatten(row: dict, prefix: str = "") -> dict:
         if isinstance(value, dict):
             out.update(flatten(value, name + "."))
         elif isinstance(value, (list, tuple)):
-            out[name] = json.dumps(value, default=_json_default)
+            out[name] = json.dumps(value, default=jsonio.default)
         else:
             out[name] = value
     return out

@@ -239,8 +239,6 @@ def test_help_never_fails():
     assert r.returncode == 0 and r.stderr == ""
 
 
-@pytest.mark.xfail(strict=True, reason="metrics/ssim.py guards images < 7 px but skimage's Gaussian window is 11 px: "
-                                       "a 7..10-px side raises ValueError (reported to the metrics owner)")
 def test_film_7_to_10_pixels_wide_works(tmp_path):
     r = run_cli("compare", SCENE, "--width", "8", "--height", "24", "--resolution", "64", "--reference", tmp_path / "ref")
     assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr[-500:]

@@ -8,16 +8,20 @@ from skimage.metrics import structural_similarity
 
 from shadowcheck.metrics.tolerances import SSIM_SIGMA
 
+# The side of scikit-image's Gaussian window for SSIM_SIGMA (truncate = 3.5).
+SSIM_WINDOW = 2 * int(3.5 * SSIM_SIGMA + 0.5) + 1
+
 
 def ssim(reference: np.ndarray, test: np.ndarray, *, data_range: float = 1.0) -> float:
     """SSIM of two (H, W) float images with values in a range of width `data_range`.
 
     Never call this on 0/1 uint8 images: scikit-image would assume a range of 255.
-    Images smaller than the 7x7 support window get a plain equality score.
+    Images smaller than the Gaussian window (11 pixels for sigma 1.5, as
+    scikit-image truncates it at 3.5 sigma) get a plain equality score.
     """
     a = np.asarray(reference, np.float64)
     b = np.asarray(test, np.float64)
-    if min(a.shape) < 7:
+    if min(a.shape) < SSIM_WINDOW:
         return float(np.mean(np.isclose(a, b)))
     return float(
         structural_similarity(
