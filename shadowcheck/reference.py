@@ -24,7 +24,7 @@ from shadowcheck.buffers import Truth
 from shadowcheck.errors import InputError
 
 # Bump when the truth algorithm changes what it computes: old entries stop matching.
-TRUTH_VERSION = 1
+TRUTH_VERSION = 2  # 2: edge-leak repair, ulp-scaled shadow-ray offsets with receiver-plane skipping
 DEFAULT_ROOT = "reference"
 
 
