@@ -17,6 +17,7 @@ import numpy as np
 from shadowcheck.buffers import AOTruth, GBuffer, Truth
 from shadowcheck.config import AOTruthConfig, SSAOConfig
 from shadowcheck.errors import InputError
+from shadowcheck.compare import TruthInfo
 from shadowcheck.jsonio import dumps
 from shadowcheck.metrics.alignment import alignment
 from shadowcheck.metrics.ao import ao_metrics
@@ -28,14 +29,6 @@ from shadowcheck.truth_file import write_atomic
 # Diverging colour map of the signed difference image, fixed symmetric range (AO units).
 DIFF_CMAP = "RdBu_r"
 DIFF_RANGE = 0.5
-
-
-@dataclass
-class AOTruthInfo:
-    cached: bool
-    seconds: float  # spent computing truth in this run (0 when read from the store)
-    key: str
-    warning: str | None = None
 
 
 @dataclass
@@ -52,7 +45,7 @@ class AORaster:
 
 
 def ao_truth(scene: Scene, view: View, config: AOTruthConfig, *, store: ReferenceStore | None,
-             use_cache: bool = True) -> tuple[GBuffer, AOTruth, AOTruthInfo]:
+             use_cache: bool = True) -> tuple[GBuffer, AOTruth, TruthInfo]:
     """Truth G-buffer and AO of one (scene, view, AO options), from the store when possible."""
     key, spec = entry_key(scene.content_hash, view, None, ao=config.as_dict())
     warning = None
@@ -60,7 +53,7 @@ def ao_truth(scene: Scene, view: View, config: AOTruthConfig, *, store: Referenc
         found = store.get(key)
         warning = found.warning
         if found.truth is not None and found.truth.ao is not None:
-            return found.truth.gbuffer, found.truth.ao, AOTruthInfo(True, 0.0, key, warning)
+            return found.truth.gbuffer, found.truth.ao, TruthInfo(True, 0.0, key, warning)
     from shadowcheck.truth.ao import trace_ao
     from shadowcheck.truth.trace import TruthScene
 
@@ -71,7 +64,7 @@ def ao_truth(scene: Scene, view: View, config: AOTruthConfig, *, store: Referenc
     seconds = time.perf_counter() - start
     if store is not None:
         store.put(key, Truth(gbuffer=gb, lights={}, ao=ao, seconds=seconds), spec, {"scene": scene.path})
-    return gb, ao, AOTruthInfo(False, seconds, key, warning)
+    return gb, ao, TruthInfo(False, seconds, key, warning)
 
 
 def ao_raster(scene: Scene, view: View, config: SSAOConfig, gl=None) -> AORaster:
@@ -91,7 +84,7 @@ def ao_raster(scene: Scene, view: View, config: SSAOConfig, gl=None) -> AORaster
 
 
 def result_record(scene: Scene, sensor: int, view: View, ssao: SSAOConfig, truth_cfg: AOTruthConfig,
-                  truth_gb: GBuffer, truth: AOTruth, raster: AORaster, info: AOTruthInfo) -> tuple[dict, dict]:
+                  truth_gb: GBuffer, truth: AOTruth, raster: AORaster, info: TruthInfo) -> tuple[dict, dict]:
     """The `ao --json` object of design.md (and the per-pixel metric images)."""
     metrics, pixel_images = ao_metrics(truth.ao, raster.ao, truth_gb, raster_gb=raster.gbuffer, truth_stderr=truth.stderr)
     cov = truth_gb.covered

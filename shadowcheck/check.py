@@ -545,14 +545,11 @@ def _write_run(out_dir: Path, spec: CheckSpec, record: dict, outputs) -> None:
 
 def _write_results_index(out_dir: Path, results: list[CheckResult]) -> None:
     """out_dir as a results folder (format.json, results.jsonl, results.csv) for `shadowcheck report`."""
-    import json
-
-    from shadowcheck.compare import dumps
-    from shadowcheck.report.viewmodel import FORMAT_NAME, FORMAT_VERSION
-    from shadowcheck.truth_file import write_atomic
+    from shadowcheck.results import FORMAT_FILE, ResultsFolder, write_format
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if not (out_dir / FORMAT_FILE).exists():
+        write_format(out_dir)  # the runs/ folders were written first
     rows = []
     for r in results:
         if r.record is None:
@@ -563,17 +560,7 @@ def _write_results_index(out_dir: Path, results: list[CheckResult]) -> None:
                         {"threshold": o.threshold.text, "value": o.value, "passed": o.passed, "margin": o.margin}
                         for o in r.outcomes]}})
         rows.append(row)
-    fmt = json.dumps({"format": FORMAT_NAME, "version": FORMAT_VERSION}).encode() + b"\n"
-    write_atomic(out_dir / "format.json", lambda f: f.write(fmt))
-    lines = "".join(json.dumps(json.loads(dumps(row)), separators=(",", ":")) + "\n" for row in rows).encode()
-    write_atomic(out_dir / "results.jsonl", lambda f: f.write(lines))
-    try:
-        from shadowcheck.results import csv_text  # the sweep's flattening, when it exists
-    except ImportError:
-        csv_text = None
-    if csv_text is not None:
-        text = csv_text([json.loads(dumps(row)) for row in rows]).encode()
-        write_atomic(out_dir / "results.csv", lambda f: f.write(text))
+    ResultsFolder(out_dir).rewrite(rows)
 
 
 # ---------------------------------------------------------------- outputs

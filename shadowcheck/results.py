@@ -147,6 +147,14 @@ def _unique(rows: list[dict]) -> list[dict]:
     return out
 
 
+def write_format(path) -> None:
+    """Mark `path` (created if needed) as a results folder of this version."""
+    path = Path(path)
+    path.mkdir(parents=True, exist_ok=True)
+    blob = json.dumps({"format": FORMAT_NAME, "version": FORMAT_VERSION}).encode() + b"\n"
+    write_atomic(path / FORMAT_FILE, lambda f: f.write(blob))
+
+
 class ResultsFolder:
     """A results folder opened for writing by one sweep (see the module docstring).
 
@@ -161,9 +169,7 @@ class ResultsFolder:
         if not (self.path / FORMAT_FILE).exists():
             if self.path.exists() and any(p.name != LOCK_FILE for p in self.path.iterdir()):
                 raise InputError(f"{self.path}: exists, is not empty and has no {FORMAT_FILE}; not a results folder")
-            self.path.mkdir(parents=True, exist_ok=True)
-            blob = json.dumps({"format": FORMAT_NAME, "version": FORMAT_VERSION}).encode() + b"\n"
-            write_atomic(self.path / FORMAT_FILE, lambda f: f.write(blob))
+            write_format(self.path)
         check_format(self.path)
         self._lock_fd = None
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from shadowcheck import images
+from shadowcheck import results as results_format
 from shadowcheck.errors import InputError
 from shadowcheck.report import build_report, render_run_page, sample
 from shadowcheck.report import viewmodel as vm
@@ -322,7 +323,7 @@ def test_report_from_real_compare_records(tmp_path, request):
     gl = request.getfixturevalue("gl_session")  # conftest's one GL context
     results = tmp_path / "results"
     (results / "runs").mkdir(parents=True)
-    (results / "format.json").write_text(json.dumps({"format": vm.FORMAT_NAME, "version": vm.FORMAT_VERSION}))
+    (results / "format.json").write_text(json.dumps({"format": results_format.FORMAT_NAME, "version": results_format.FORMAT_VERSION}))
     store = ReferenceStore(tmp_path / "ref")
     scene = load_scene(str(ROOT / "scenes" / "spot_box_sphere.xml"))
     view, light = cmp.select(scene, 0, 0, 64, 48)

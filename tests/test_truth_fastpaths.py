@@ -79,7 +79,6 @@ def assert_same_gbuffer(a, b):
 @pytest.mark.parametrize("name", GB_SCENES)
 @pytest.mark.parametrize("size", [(97, 61), (320, 240)])
 def test_gbuffer_fast_path_is_the_numpy_reference(name, size):
-    from shadowcheck import camera
     from shadowcheck.truth import fast
 
     scene = load_scene(str(SCENES / name))

@@ -17,7 +17,8 @@ import numpy as np
 from shadowcheck import images
 from shadowcheck.config import SSAOConfig, ShadowConfig
 from shadowcheck.metrics import shadow as sm
-from shadowcheck.report.viewmodel import FORMAT_NAME, FORMAT_VERSION, command_for
+from shadowcheck.report.viewmodel import command_for
+from shadowcheck.results import FORMAT_NAME, FORMAT_VERSION
 
 W, H = 96, 64
 

@@ -24,8 +24,6 @@ from pathlib import Path
 
 from shadowcheck.errors import InputError
 
-FORMAT_NAME = "shadowcheck-results"
-FORMAT_VERSION = 1
 _RUN_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")
 
 # Units of every metric a record may carry (shown in tables, charts and run pages).
@@ -97,63 +95,20 @@ COMPARE_PAIRS = (("truth.png", "raster.png"), ("ao_truth.png", "ao_raster.png"),
 
 
 def read_results(results_dir) -> list[dict]:
-    """The rows of a results folder, validated; InputError (one line) when it is not one.
+    """The rows of a results folder (`shadowcheck.results.read_rows`), checked for
+    what the report needs; InputError (one line) when it is not one."""
+    from shadowcheck.results import read_rows
 
-    Uses `shadowcheck.results.read_results` when that module exists and provides
-    it, else reads format.json + results.jsonl itself.
-    """
     root = Path(results_dir)
     if not root.is_dir():
         raise InputError(f"{root}: no such results folder")
-    try:  # the sweep engineer's reader, once it lands
-        from shadowcheck import results as _results  # type: ignore
-
-        reader = getattr(_results, "read_rows", None)
-    except Exception:  # not there (or not importable): our own reader
-        reader = None
-    if reader is not None:
-        rows = reader(root)
-        rows = [dict(r) if not isinstance(r, dict) else r for r in rows]
-    else:
-        rows = _read_results_folder(root)
+    rows = [dict(r) for r in read_rows(root)]
     for i, row in enumerate(rows):
         _check_row(root / "results.jsonl", i + 1, row)
     seen = Counter(r["run_id"] for r in rows)
     dup = [k for k, n in seen.items() if n > 1]
     if dup:
         raise InputError(f"{root / 'results.jsonl'}: duplicate run_id {dup[0]!r}")
-    return rows
-
-
-def _read_results_folder(root: Path) -> list[dict]:
-    fmt_path = root / "format.json"
-    try:
-        fmt = json.loads(fmt_path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{fmt_path}: missing (not a shadowcheck results folder)") from None
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{fmt_path}: unreadable ({exc})") from None
-    if not isinstance(fmt, dict) or fmt.get("format") != FORMAT_NAME:
-        raise InputError(f"{fmt_path}: format is not {FORMAT_NAME!r}")
-    version = fmt.get("version")
-    if not isinstance(version, int) or version > FORMAT_VERSION or version < 1:
-        raise InputError(f"{fmt_path}: version {version!r} not supported (this shadowcheck reads {FORMAT_VERSION})")
-    jsonl = root / "results.jsonl"
-    try:
-        text = jsonl.read_text()
-    except FileNotFoundError:
-        raise InputError(f"{jsonl}: missing") from None
-    rows = []
-    for n, line in enumerate(text.splitlines(), 1):
-        if not line.strip():
-            continue
-        try:
-            row = json.loads(line)
-        except ValueError as exc:
-            raise InputError(f"{jsonl}:{n}: not JSON ({exc})") from None
-        if not isinstance(row, dict):
-            raise InputError(f"{jsonl}:{n}: not a JSON object")
-        rows.append(row)
     return rows
 
 
