@@ -163,24 +163,9 @@ def save_diff_heatmap(path: Path, diff: np.ndarray, *, vrange: float = DIFF_RANG
                       label: str = "raster - truth AO (+: raster lighter)") -> None:
     """Signed difference with a diverging colour map centred on 0, a colour bar and units;
     pixels outside the evaluated set are grey."""
-    import io
+    from shadowcheck.images import save_heatmap
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    h, w = diff.shape
-    zoom = max(1.0, 480.0 / w)  # small images are drawn larger (nearest neighbour)
-    fig, ax = plt.subplots(figsize=(w * zoom / 100 + 1.4, h * zoom / 100 + 0.3), dpi=100)
-    cmap = plt.get_cmap(DIFF_CMAP).with_extremes(bad=(0.35, 0.35, 0.35))
-    im = ax.imshow(np.ma.masked_invalid(diff), cmap=cmap, vmin=-vrange, vmax=vrange, interpolation="nearest")
-    fig.colorbar(im, ax=ax, label=label, fraction=0.046, pad=0.02)
-    ax.set_axis_off()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", bbox_inches="tight")
-    plt.close(fig)
-    write_atomic(Path(path), lambda f: f.write(buf.getvalue()))
+    save_heatmap(path, diff, label=label, cmap=DIFF_CMAP, symmetric=vrange)
 
 
 def write_outputs(out_dir, record: dict, outputs: dict) -> list[Path]:

@@ -84,6 +84,9 @@ def register(main: click.Group) -> None:
             data = ao_run.dumps(record).encode()
             write_atomic(json_path, lambda f: f.write(data))
         if out_dir:
+            from shadowcheck.report import render_run_page
+
             written = ao_run.write_outputs(out_dir, record, outputs)
-            click.echo(f"wrote {len(written)} files to {out_dir}")
+            page = render_run_page(out_dir, record)
+            click.echo(f"wrote {len(written) + 1} files to {out_dir} (open {page})")
         return 0

@@ -72,23 +72,36 @@ def save_png(path: Path, rgb: np.ndarray) -> None:
     write_atomic(Path(path), lambda f: Image.fromarray(rgb).save(f, format="PNG"))
 
 
-def save_heatmap(path: Path, values: np.ndarray, *, label: str, log: bool = True) -> None:
-    """A colour-mapped image with a colour bar and units (matplotlib, Agg)."""
+def save_heatmap(path: Path, values: np.ndarray, *, label: str, log: bool = True, cmap: str = "inferno",
+                 symmetric: float | None = None, bad_rgb=(0.35, 0.35, 0.35)) -> None:
+    """A colour-mapped image with a colour bar and units (matplotlib, Agg).
+
+    log: logarithmic colour scale over the finite values (ignored with `symmetric`);
+    symmetric: a diverging scale fixed to [-symmetric, symmetric]. Non-finite
+    pixels (not evaluated) are drawn in `bad_rgb`. Small images are drawn larger.
+    """
     import io
 
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.colors import LogNorm
+    from matplotlib.colors import LogNorm, Normalize
 
     finite = values[np.isfinite(values)]
     h, w = values.shape
-    fig, ax = plt.subplots(figsize=(w / 100 + 1.6, h / 100 + 0.4), dpi=100)
-    if finite.size:
-        lo, hi = max(float(finite.min()), 1e-3), max(float(finite.max()), 1e-3 * 1.01)
-        norm = LogNorm(vmin=lo, vmax=max(hi, lo * 1.01)) if log else None
-        im = ax.imshow(np.ma.masked_invalid(values), cmap="inferno", norm=norm, interpolation="nearest")
+    zoom = max(1.0, 480.0 / w)  # nearest-neighbour enlargement of small images
+    fig, ax = plt.subplots(figsize=(w * zoom / 100 + 1.6, h * zoom / 100 + 0.4), dpi=100)
+    colours = plt.get_cmap(cmap).with_extremes(bad=bad_rgb)
+    if symmetric is not None:
+        norm = Normalize(vmin=-symmetric, vmax=symmetric)
+    elif finite.size and log:
+        lo = max(float(finite.min()), 1e-3)
+        norm = LogNorm(vmin=lo, vmax=max(float(finite.max()), lo * 1.01))
+    else:
+        norm = None
+    if finite.size or symmetric is not None:
+        im = ax.imshow(np.ma.masked_invalid(values), cmap=colours, norm=norm, interpolation="nearest")
         fig.colorbar(im, ax=ax, label=label, fraction=0.046, pad=0.02)
     ax.set_axis_off()
     buf = io.BytesIO()
