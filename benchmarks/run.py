@@ -113,8 +113,14 @@ def table_truth_limit(p: dict) -> str:
         prow.append(["AO, Dr.Jit kernels", common.fmt_s(e["ao_s"]["median"]), common.fmt_rate(e["rays_per_s"]),
                      f"**{f2(e['overhead_ratio'])}×**", f"{f2(e['speedup_vs_ao'], 1)}×", "-",
                      f"{e['pixels_differing']} pixels differ (max {e['ao_max_abs_diff']:.1e}), stderr max diff {e['stderr_max_abs_diff']:.1e}"])
-    t3 = md_table(["prototype (benchmarks/truth_limit.py)", "time", "rays/s", "overhead vs bare", "speed-up", "leak suspects",
-                   "same answer?"], prow)
+    for name, e in pr.get("reference", {}).items():
+        same = "bit-identical" if e["bit_identical"] else (
+            f"{e['pixels_differing']} pixels differ" if "pixels_differing" in e else str(e.get("vs_reference")))
+        prow.append([f"{name}: numpy reference `{e['reference']}`", common.fmt_s(e["ref_s"]["median"]), "-",
+                     f"**{f2(e['overhead_ratio'])}×**", f"{f2(e['speedup'], 1)}× (the pass's speed-up over it)", "-",
+                     f"the pass's answer: {same}"])
+    t3 = md_table(["prototype / reference (benchmarks/truth_limit.py)", "time", "rays/s", "overhead vs bare", "speed-up",
+                   "leak suspects", "same answer?"], prow)
     head = (f"Scene `{s['scene']}` ({s['triangles']:,} triangles, {s['light']}), primary/shadow at "
             f"{s['width']}x{s['height']}, AO at {s['ao_width']}x{s['ao_height']} with {s['ao_samples']} samples "
             f"(R = {s['ao_radius']}); median of {s['repeats']} after a warm-up.")

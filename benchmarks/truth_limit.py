@@ -19,15 +19,12 @@ _repair_leaks, hit_points, the neighbour tests, the AO samplers, ...) and the
 Mitsuba scene behind a proxy that evaluates and syncs each trace, so every
 millisecond has a name without copying code that others keep changing.
 
-Prototypes (`fast_gbuffer`: numpy float32; `drjit_gbuffer`: Dr.Jit kernels):
-the plan for trace.py, proved here.
-Primary rays generated in numpy float32 from a float64 per-row/per-column
-factorisation (no (H, W, 3) float64 temporaries), leak suspects by the
-"depth spike" test (a pixel farther than *both* neighbours of some opposite
-pair, instead of farther than *any* neighbour, which flags every pixel on a
-receding floor), hit points and depth in float32 from barycentrics, fewer
-float64 round trips. Outputs are compared with the real passes (shape ids,
-depth, states) so the speed-up is not bought with a different answer.
+The fast paths against their references: the passes now run in Dr.Jit kernels
+(`shadowcheck.truth.fast.gbuffer`, `truth.ao._trace_ao_drjit`, prototyped here
+before); their numpy references (`TruthScene._gbuffer_numpy`,
+`trace_ao(fast=False)`) are timed too and the answers compared bit for bit.
+The identical rays of the bare loop are captured from those references (the
+fast paths never build numpy rays).
 
     .venv/bin/python benchmarks/truth_limit.py [--quick] --out FILE.json
 """
@@ -150,7 +147,7 @@ class _SceneProxy:
         def traced(*a, **k):
             import drjit as dr
 
-            with self._inst.timer("trace (Embree kernel; the bare loop)"):
+            with self._inst.timer("trace (Embree; with the Dr.Jit ray kernel it evaluates)"):
                 out = attr(*a, **k)
                 dr.eval(out)
                 sync()
@@ -255,340 +252,12 @@ def breakdown(ts, fn, reps: int) -> dict:
             fn()
             total = time.perf_counter() - t0
         laps = dict(inst.selfs)
-        laps["the pass's own numpy code (rest)"] = total - sum(inst.selfs.values())
+        laps["the pass's own code (rest: numpy, Dr.Jit kernels, readback)"] = total - sum(inst.selfs.values())
         runs.append((total, laps, inst.calls))
     keys = sorted({k for _, laps, _ in runs for k in laps})
     laps = {k: float(np.median([r[1].get(k, 0.0) for r in runs])) for k in keys}
     laps = dict(sorted(laps.items(), key=lambda kv: -kv[1]))
     return {"total": float(np.median([r[0] for r in runs])), "laps": laps, "calls": runs[-1][2]}
-
-
-# --------------------------------------------------------------------------- prototype fast path
-
-
-def _spike(t: np.ndarray, ratio: float) -> np.ndarray:
-    """Leak suspects by the depth-spike test: farther (or missing) than *both*
-    neighbours of some opposite pair (horizontal, vertical, two diagonals), by
-    `ratio`. A leak is a hole a pixel wide along an edge, so it is farther than
-    both neighbours across that edge; a receding floor (t grows steadily) or a
-    silhouette (near on one side, far on the other) is not."""
-    pad = np.pad(t, 1, constant_values=np.inf)
-    h, w = t.shape
-    out = np.zeros(t.shape, bool)
-    lim = t / np.float32(1.0 + ratio)
-    for (ay, ax), (by, bx) in (((0, 1), (2, 1)), ((1, 0), (1, 2)), ((0, 0), (2, 2)), ((0, 2), (2, 0))):
-        a = pad[ay:ay + h, ax:ax + w]
-        b = pad[by:by + h, bx:bx + w]
-        out |= (np.maximum(a, b) < lim)
-    return out
-
-
-def fast_primary(view):
-    """Primary rays as float32 (N, 3) origins/directions and (N,) maxt, from a
-    float64 factorisation: the direction of pixel (j, i) is normalise(cx[i] + cy[j] + c0)
-    with cx, cy the per-column / per-row terms of local @ m3.T, so only one
-    (H, W, 3) float64 array exists."""
-    from shadowcheck import camera
-
-    if view.kind != "perspective":
-        o, d, t0, t1 = camera.primary_rays(view)
-        return ((o + d * t0[..., None]).reshape(-1, 3).astype(np.float32), d.reshape(-1, 3).astype(np.float32),
-                (t1 - t0).reshape(-1).astype(np.float32))
-    w, h = view.width, view.height
-    m = view.to_world
-    m3 = m[:3, :3]
-    tx, ty = camera.tan_half_fov(view)
-    ox, oy = view.principal_point
-    sx = (np.arange(w, dtype=np.float64) + 0.5) / w
-    sy = (np.arange(h, dtype=np.float64) + 0.5) / h
-    cx = np.outer((1.0 - 2.0 * (sx + ox)) * tx, m3[:, 0])  # (W, 3)
-    cy = np.outer((1.0 - 2.0 * (sy + oy)) * ty, m3[:, 1])  # (H, 3)
-    world = cy[:, None, :] + (cx + m3[:, 2])[None, :, :]  # (H, W, 3) float64
-    per_unit_z = np.sqrt(np.einsum("...i,...i->...", world, world))
-    world /= per_unit_z[..., None]
-    eye = m[:3, 3]
-    o = (eye + world * (view.near * per_unit_z)[..., None]).reshape(-1, 3).astype(np.float32)
-    maxt = ((view.far - view.near) * per_unit_z).reshape(-1).astype(np.float32)
-    return o, world.reshape(-1, 3).astype(np.float32), maxt
-
-
-def _to_dr(mi, a32: np.ndarray):
-    """(N, 3) float32 numpy -> three Dr.Jit Floats (column copies)."""
-    return [mi.Float(np.ascontiguousarray(a32[:, k])) for k in range(3)]
-
-
-def _trace32(ts, o32, d32, m32, coherent):
-    import drjit as dr
-
-    from shadowcheck.truth.trace import RayHits
-
-    mi = ts.mitsuba
-    ray = mi.Ray3f(mi.Point3f(*_to_dr(mi, o32)), mi.Vector3f(*_to_dr(mi, d32)))
-    ray.maxt = mi.Float(np.ascontiguousarray(m32))
-    pi = ts.mi_scene.ray_intersect_preliminary(ray, coherent=mi.Bool(coherent))
-    hit_t = dr.select(dr.isfinite(pi.t), pi.t, dr.inf)
-    prim = dr.select(dr.isfinite(pi.t), mi.Int32(pi.prim_index), -1)
-    dr.eval(hit_t, prim, pi.prim_uv)
-    t = np.array(hit_t)
-    p = np.array(prim).astype(np.int64)
-    uv = np.stack([np.array(pi.prim_uv.x), np.array(pi.prim_uv.y)], -1)
-    return RayHits(t, p, uv)
-
-
-def fast_gbuffer(ts, view):
-    """Prototype of a faster TruthScene.gbuffer (same outputs)."""
-    from shadowcheck.buffers import GBuffer
-    from shadowcheck.truth.trace import LEAK_DEPTH_JUMP
-
-    h, w = view.height, view.width
-    o, d, maxt = fast_primary(view)
-    hits = _trace32(ts, o, d, maxt, True)
-    suspect = _spike(hits.t.reshape(h, w), LEAK_DEPTH_JUMP).reshape(-1)
-    hits = ts._repair_leaks(o, d, maxt, hits, suspect)
-    hit = hits.hit
-    ph = hits.prim[hit]
-    tri = ts.triangles[ph]  # float32 (n, 3, 3)
-    b1 = hits.uv[hit, 0:1]
-    b2 = hits.uv[hit, 1:2]
-    pos = np.full((h * w, 3), np.nan, np.float32)
-    ph_pos = tri[:, 0] + b1 * (tri[:, 1] - tri[:, 0]) + b2 * (tri[:, 2] - tri[:, 0])
-    pos[hit] = ph_pos
-    nrm = ts.face_normals[ph].astype(np.float32)
-    flip = np.einsum("ij,ij->i", nrm, d[hit]) > 0.0
-    nrm[flip] *= -1.0
-    normal = np.zeros((h * w, 3), np.float32)
-    normal[hit] = nrm
-    depth = np.full(h * w, np.inf, np.float32)
-    rel = ph_pos - view.eye.astype(np.float32)
-    depth[hit] = np.sqrt(np.einsum("ij,ij->i", rel, rel)) if view.kind == "perspective" else rel @ view.forward.astype(np.float32)
-    shape_id = np.full(h * w, -1, np.int32)
-    shape_id[hit] = ts.shape_ids[ph]
-    return GBuffer(depth=depth.reshape(h, w), position=pos.reshape(h, w, 3), normal=normal.reshape(h, w, 3),
-                   shape_id=shape_id.reshape(h, w)), int(suspect.sum())
-
-
-def drjit_gbuffer(ts, view, ratio=None):
-    """Prototype: TruthScene.gbuffer done in Dr.Jit kernels (multi-threaded, no
-    (H, W, 3) numpy temporaries). Primary rays in Float64 from the pixel index and
-    rounded once to float32 (as camera.primary_rays + TruthScene._rays do), one
-    trace, the depth-spike leak test by gathering the 8 neighbours' t, the few
-    suspects re-traced by TruthScene._repair_leaks in numpy and scattered back,
-    then hit points (Float64 barycentrics, as hit_points), viewer-facing normals,
-    eye depth and shape ids in one more kernel; only the G-buffer is read back."""
-    import drjit as dr
-
-    from shadowcheck import camera
-    from shadowcheck.buffers import GBuffer
-    from shadowcheck.truth.trace import LEAK_DEPTH_JUMP, RayHits
-
-    mi = ts.mitsuba
-    F64, F32, U32, I32 = mi.Float64, mi.Float, mi.UInt32, mi.Int32
-    ratio = LEAK_DEPTH_JUMP if ratio is None else ratio
-    w, h = view.width, view.height
-    n = w * h
-    if view.kind != "perspective":
-        raise NotImplementedError("prototype: perspective views only")
-    cache = ts.__dict__.setdefault("_bench_buffers", {})
-    if "tri" not in cache:
-        cache["tri"] = F32(np.ascontiguousarray(ts.triangles.reshape(-1)))
-        cache["nrm"] = F32(np.ascontiguousarray(ts.face_normals.astype(np.float32).reshape(-1)))
-        cache["ids"] = I32(np.ascontiguousarray(ts.shape_ids))
-    m = view.to_world
-    tx, ty = camera.tan_half_fov(view)
-    ox, oy = view.principal_point
-    idx = dr.arange(U32, n)
-    i, j = idx % w, idx // w
-    sx = (F64(i) + 0.5) / w
-    sy = (F64(j) + 0.5) / h
-    lx = (1.0 - 2.0 * (sx + ox)) * tx
-    ly = (1.0 - 2.0 * (sy + oy)) * ty
-    wx = lx * float(m[0, 0]) + ly * float(m[0, 1]) + float(m[0, 2])
-    wy = lx * float(m[1, 0]) + ly * float(m[1, 1]) + float(m[1, 2])
-    wz = lx * float(m[2, 0]) + ly * float(m[2, 1]) + float(m[2, 2])
-    per_z = dr.sqrt(wx * wx + wy * wy + wz * wz)
-    dx, dy, dz = wx / per_z, wy / per_z, wz / per_z
-    tn = view.near * per_z
-    o = mi.Point3f(F32(m[0, 3] + dx * tn), F32(m[1, 3] + dy * tn), F32(m[2, 3] + dz * tn))
-    d = mi.Vector3f(F32(dx), F32(dy), F32(dz))
-    ray = mi.Ray3f(o, d)
-    ray.maxt = F32((view.far - view.near) * per_z)
-    pi = ts.mi_scene.ray_intersect_preliminary(ray, coherent=mi.Bool(True))
-    valid = dr.isfinite(pi.t)
-    t = dr.select(valid, pi.t, dr.inf)
-    prim = dr.select(valid, I32(pi.prim_index), -1)
-    b1, b2 = F32(pi.prim_uv.x), F32(pi.prim_uv.y)
-    dr.eval(t, prim, b1, b2, ray)
-    # depth-spike leak test: farther than both neighbours of an opposite pair
-    lim = t / (1.0 + ratio)
-    ii, jj = I32(i), I32(j)
-
-    def nb(di, dj):
-        ni, nj = ii + di, jj + dj
-        inside = (ni >= 0) & (ni < w) & (nj >= 0) & (nj < h)
-        return dr.gather(F32, t, U32(dr.select(inside, nj * w + ni, 0)), inside) + dr.select(inside, 0.0, dr.inf)
-
-    suspect = mi.Bool(False)
-    for (ai, aj), (bi, bj) in (((0, -1), (0, 1)), ((-1, 0), (1, 0)), ((-1, -1), (1, 1)), ((1, -1), (-1, 1))):
-        suspect |= dr.maximum(nb(ai, aj), nb(bi, bj)) < lim
-    sidx = dr.compress(suspect)
-    count = dr.width(sidx)
-    if count:
-        g = [dr.gather(type(c), c, sidx) for c in (ray.o.x, ray.o.y, ray.o.z, ray.d.x, ray.d.y, ray.d.z, ray.maxt, t, prim, b1, b2)]
-        dr.eval(*g)  # one kernel for all of the suspects' data
-        g = [np.array(x) for x in g]
-        so, sd, sm = np.stack(g[0:3], -1), np.stack(g[3:6], -1), g[6]
-        sh = RayHits(g[7], g[8].astype(np.int64), np.stack(g[9:11], -1))
-        fixed = ts._repair_leaks(so, sd, sm, sh, np.ones(count, bool))
-        changed = np.flatnonzero(fixed.prim != sh.prim)
-        if changed.size:
-            where = dr.gather(U32, sidx, U32(changed.astype(np.uint32)))
-            dr.scatter(t, F32(fixed.t[changed]), where)
-            dr.scatter(prim, I32(fixed.prim[changed].astype(np.int32)), where)
-            dr.scatter(b1, F32(fixed.uv[changed, 0]), where)
-            dr.scatter(b2, F32(fixed.uv[changed, 1]), where)
-    hit = prim >= 0
-    p3 = U32(dr.select(hit, prim, 0)) * 3
-    v0 = mi.Point3d(dr.gather(mi.Point3f, cache["tri"], p3, hit))
-    v1 = mi.Point3d(dr.gather(mi.Point3f, cache["tri"], p3 + 1, hit))
-    v2 = mi.Point3d(dr.gather(mi.Point3f, cache["tri"], p3 + 2, hit))
-    c1, c2 = F64(b1), F64(b2)
-    p64 = (1.0 - c1 - c2) * v0 + c1 * v1 + c2 * v2
-    rel = p64 - mi.Point3d(*[float(x) for x in view.eye])
-    depth = dr.select(hit, F32(dr.norm(rel)), dr.inf)
-    pos = dr.select(hit, mi.Point3f(p64), dr.nan)
-    nrm = dr.gather(mi.Vector3f, cache["nrm"], U32(dr.select(hit, prim, 0)), hit)
-    nrm = dr.select(dr.dot(nrm, ray.d) > 0.0, -nrm, nrm)
-    nrm = dr.select(hit, nrm, 0.0)
-    sid = dr.select(hit, dr.gather(I32, cache["ids"], U32(dr.select(hit, prim, 0)), hit), -1)
-    dr.eval(depth, pos, nrm, sid)
-
-    def vec(a):
-        return np.stack([np.array(a.x), np.array(a.y), np.array(a.z)], -1).reshape(h, w, 3)
-
-    gb = GBuffer(depth=np.array(depth).reshape(h, w), position=vec(pos), normal=vec(nrm),
-                 shape_id=np.array(sid).reshape(h, w))
-    return gb, int(count)
-
-
-def _mix64_dr(mi, x):
-    """splitmix64's finaliser on Dr.Jit UInt64 (wraps mod 2^64, as shadowcheck.truth.ao._mix64)."""
-    U64 = mi.UInt64
-    x = (x ^ (x >> 30)) * U64(0xBF58476D1CE4E5B9)
-    x = (x ^ (x >> 27)) * U64(0x94D049BB133111EB)
-    return x ^ (x >> 31)
-
-
-def _hash_uniform_dr(mi, seed: int, *keys):
-    """shadowcheck.truth.ao.hash_uniform in Dr.Jit (keys: UInt64 arrays or ints)."""
-    import numpy as _np
-
-    U64 = mi.UInt64
-    golden = 0x9E3779B97F4A7C15
-    with _np.errstate(over="ignore"):
-        h0 = int(_mix64_np(_np.uint64(seed) * _np.uint64(golden) + _np.uint64(0x632BE59BD9B4E019)))
-    h = U64(h0)
-    for k in keys:
-        k = U64(k) if not isinstance(k, int) else U64(k)
-        h = _mix64_dr(mi, h ^ (k * U64(golden) + U64(1)))
-    return mi.Float64(h >> 11) * (1.0 / (1 << 53))
-
-
-def _mix64_np(x):
-    from shadowcheck.truth.ao import _mix64
-
-    return _mix64(np.asarray(x, np.uint64))
-
-
-def drjit_ao(ts, gb, radius: float, samples: int, seed: int = 0):
-    """Prototype: TruthScene.ao (trace_ao, stratified) with the rays made in Dr.Jit.
-
-    Ray r serves pixel r // N, sample s = r % N of replicate k (sizes as
-    ao.replicate_sizes); its unit-square point is the Hammersley point
-    ((j + 1/2) / M_k, radical_inverse_2(j)) rotated by hash(seed, pixel, k, dim), the
-    same counter-based hash in UInt64; directions and origins in Float64, rounded
-    once to float32 as trace_ao does. Visibilities are summed per (pixel,
-    replicate) by scatter-add; only those P x K means come back to numpy."""
-    import math
-
-    import drjit as dr
-
-    from shadowcheck.buffers import AOTruth
-    from shadowcheck.truth import ao as tao
-
-    mi = ts.mitsuba
-    F64, F32, U32 = mi.Float64, mi.Float, mi.UInt32
-    h, w = gb.shape
-    normal_ok = np.linalg.norm(np.nan_to_num(gb.normal.astype(np.float64)), axis=-1) > 0.5
-    covered = gb.covered & np.all(np.isfinite(gb.position), axis=-1) & normal_ok
-    pix = np.flatnonzero(covered.ravel())
-    sizes = tao.replicate_sizes(int(samples))
-    bounds = np.cumsum([0] + sizes)
-    K = len(sizes)
-    eps = tao.ray_epsilon(ts.scale)
-    P = len(pix)
-    pos = gb.position.reshape(-1, 3)[pix]
-    nrm = gb.normal.reshape(-1, 3)[pix]
-    pos_d = [F32(np.ascontiguousarray(pos[:, c])) for c in range(3)]
-    nrm_d = [F32(np.ascontiguousarray(nrm[:, c])) for c in range(3)]
-    pix_d = mi.UInt64(pix.astype(np.uint64))
-    ao_flat = np.full(h * w, np.nan, np.float32)
-    se_flat = np.full(h * w, np.nan, np.float32)
-    per_chunk = max(1, tao.AO_CHUNK_RAYS // int(samples))
-    for start in range(0, P, per_chunk):
-        count = min(per_chunk, P - start)
-        r = dr.arange(U32, count * samples)
-        p_local = r // samples
-        s = r % samples
-        p = p_local + start
-        k = U32(0)
-        for b in bounds[1:-1]:
-            k += dr.select(s >= int(b), 1, 0)
-        kb = dr.gather(U32, U32(bounds[:-1].astype(np.uint32)), k)
-        m = F64(dr.gather(U32, U32(np.asarray(sizes, np.uint32)), k))
-        jj = s - kb
-        # radical inverse base 2 of j (exact in float64 for j < 2^32)
-        rev = dr.reverse_bits(jj) if hasattr(dr, "reverse_bits") else None
-        if rev is None:
-            v = jj
-            v = ((v >> 1) & 0x55555555) | ((v & 0x55555555) << 1)
-            v = ((v >> 2) & 0x33333333) | ((v & 0x33333333) << 2)
-            v = ((v >> 4) & 0x0F0F0F0F) | ((v & 0x0F0F0F0F) << 4)
-            v = ((v >> 8) & 0x00FF00FF) | ((v & 0x00FF00FF) << 8)
-            rev = (v >> 16) | (v << 16)
-        u1 = (F64(jj) + 0.5) / m
-        u2 = F64(rev) * (1.0 / 4294967296.0)
-        pixel = dr.gather(mi.UInt64, pix_d, p)
-        k64 = mi.UInt64(k)
-        u1 = u1 + _hash_uniform_dr(mi, seed, pixel, k64, mi.UInt64(0))
-        u2 = u2 + _hash_uniform_dr(mi, seed, pixel, k64, mi.UInt64(1))
-        u1 = u1 - dr.floor(u1)
-        u2 = u2 - dr.floor(u2)
-        nx, ny, nz = (F64(dr.gather(F32, c, p)) for c in nrm_d)
-        inv = 1.0 / dr.sqrt(nx * nx + ny * ny + nz * nz)
-        nx, ny, nz = nx * inv, ny * inv, nz * inv
-        sign = dr.select(nz >= 0.0, 1.0, -1.0)
-        a = -1.0 / (sign + nz)
-        bb = nx * ny * a
-        tx, ty, tz = 1.0 + sign * nx * nx * a, sign * bb, -sign * nx
-        bx, by, bz = bb, sign + ny * ny * a, -ny
-        rr = dr.sqrt(u1)
-        phi = 2.0 * math.pi * u2
-        lx, ly, lz = rr * dr.cos(phi), rr * dr.sin(phi), dr.sqrt(dr.maximum(0.0, 1.0 - u1))
-        d = mi.Vector3f(F32(lx * tx + ly * bx + lz * nx), F32(lx * ty + ly * by + lz * ny), F32(lx * tz + ly * bz + lz * nz))
-        px, py, pz = (F64(dr.gather(F32, c, p)) for c in pos_d)
-        o = mi.Point3f(F32(px + eps * nx), F32(py + eps * ny), F32(pz + eps * nz))
-        ray = mi.Ray3f(o, d)
-        ray.maxt = F32(float(radius))
-        hit = ts.mi_scene.ray_test(ray)
-        vis = dr.select(hit, 0.0, 1.0) / m
-        sums = dr.zeros(F64, count * K)
-        dr.scatter_reduce(dr.ReduceOp.Add, sums, vis, p_local * K + k)
-        dr.eval(sums)
-        means = np.array(sums).reshape(count, K)
-        idx = pix[start:start + count]
-        ao_flat[idx] = means.mean(axis=1)
-        se_flat[idx] = means.std(axis=1, ddof=1) / math.sqrt(K) if K >= 2 else tao.SINGLE_SAMPLE_STDERR
-    return AOTruth(ao=ao_flat.reshape(h, w), stderr=se_flat.reshape(h, w), radius=float(radius), samples=int(samples), seed=int(seed))
 
 
 def compare_gbuffers(a, b) -> dict:
@@ -624,16 +293,16 @@ def run(args) -> dict:
     passes = {}
     with TruthScene(scene) as ts:
         gb = ts.gbuffer(view)  # warm-up (kernel compilation)
-        with Capture(ts) as cap:
-            gb = ts.gbuffer(view)
+        with Capture(ts) as cap:  # the numpy reference traces the same rays through ts.intersect
+            ts._gbuffer_numpy(view)
         primary_calls = list(cap.calls)
         with Capture(ts) as cap:
-            lt = ts.light(gb, light)
+            ts.light(gb, light)
         shadow_calls = list(cap.calls)
         gb_ao = ts.gbuffer(scene.view(0).resized(ao_w, ao_h))
         ts.ao(gb_ao, radius=ao_radius, samples=ao_samples)  # warm-up
-        with Capture(ts) as cap:
-            ao_ref = ts.ao(gb_ao, radius=ao_radius, samples=ao_samples)
+        with Capture(ts) as cap:  # the numpy reference (fast=False) traces the same rays through ts.occluded
+            ts.ao(gb_ao, radius=ao_radius, samples=ao_samples, fast=False)
         ao_calls = list(cap.calls)
 
         def pass_entry(name, fn, calls, kind, coherent):
@@ -684,43 +353,30 @@ def run(args) -> dict:
             "ao": breakdown(ts, lambda: ts.ao(gb_ao, radius=ao_radius, samples=ao_samples), reps),
         }
 
-        # -- prototypes of the faster path (same answers, checked)
-        bare_primary = passes["primary (gbuffer)"]["bare_s"]["median"]
-        bare_primary_rb = passes["primary (gbuffer)"]["bare_readback_s"]["median"]
-        proto = {}
-        for name, fn in (("numpy float32", fast_gbuffer), ("Dr.Jit kernels", drjit_gbuffer)):
-            fg, suspects = fn(ts, view)
-            t_fast = common.measure(lambda: fn(ts, view), repeats=reps)
-            lt_fast = ts.light(fg, light)
-            proto[name] = {
-                "gbuffer_s": t_fast,
-                "rays_per_s": common.rate(w * h, t_fast["median"]),
-                "overhead_ratio": t_fast["median"] / bare_primary,
-                "overhead_ratio_vs_bare_readback": t_fast["median"] / bare_primary_rb,
-                "speedup_vs_gbuffer": passes["primary (gbuffer)"]["pass_s"]["median"] / t_fast["median"],
-                "leak_suspects": suspects,
-                "vs_gbuffer": compare_gbuffers(gb, fg),
-                "light_state_mismatches": int((lt_fast.state != lt.state).sum()),
-            }
-            print(f"[truth_limit] prototype {name}: {common.fmt_s(t_fast['median'])}, ratio "
-                  f"{proto[name]['overhead_ratio']:.2f}, {proto[name]['vs_gbuffer']}", file=sys.stderr)
-        proto["leak_suspects_current"] = passes["primary (gbuffer)"]["extra_rays_traced"]
-        fa = drjit_ao(ts, gb_ao, ao_radius, ao_samples)
-        t_ao = common.measure(lambda: drjit_ao(ts, gb_ao, ao_radius, ao_samples), repeats=reps)
+        # -- the numpy reference implementations (the passes before the Dr.Jit paths), same answers checked
+        ref = {}
+        gb_ref = ts._gbuffer_numpy(view)
+        t_ref = common.measure(lambda: ts._gbuffer_numpy(view), repeats=reps)
+        exact = all(np.array_equal(getattr(gb, f), getattr(gb_ref, f), equal_nan=f != "shape_id")
+                    for f in ("depth", "position", "normal", "shape_id"))
+        ref["gbuffer"] = {"reference": "TruthScene._gbuffer_numpy", "ref_s": t_ref,
+                          "overhead_ratio": t_ref["median"] / passes["primary (gbuffer)"]["bare_s"]["median"],
+                          "speedup": t_ref["median"] / passes["primary (gbuffer)"]["pass_s"]["median"],
+                          "bit_identical": bool(exact), "vs_reference": compare_gbuffers(gb_ref, gb)}
+        ao_fast = ts.ao(gb_ao, radius=ao_radius, samples=ao_samples)
+        ao_ref = ts.ao(gb_ao, radius=ao_radius, samples=ao_samples, fast=False)
+        t_ref = common.measure(lambda: ts.ao(gb_ao, radius=ao_radius, samples=ao_samples, fast=False), repeats=reps)
         fin = np.isfinite(ao_ref.ao)
-        proto["AO in Dr.Jit"] = {
-            "ao_s": t_ao,
-            "rays_per_s": common.rate(passes["ao"]["rays"], t_ao["median"]),
-            "overhead_ratio": t_ao["median"] / passes["ao"]["bare_s"]["median"],
-            "speedup_vs_ao": passes["ao"]["pass_s"]["median"] / t_ao["median"],
-            "same_pixels": bool(np.array_equal(fin, np.isfinite(fa.ao))),
-            "ao_max_abs_diff": float(np.nanmax(np.abs(fa.ao - ao_ref.ao))) if fin.any() else 0.0,
-            "pixels_differing": int((np.abs(fa.ao - ao_ref.ao)[fin] > 0).sum()),
-            "stderr_max_abs_diff": float(np.nanmax(np.abs(fa.stderr - ao_ref.stderr))) if fin.any() else 0.0,
-        }
-        print(f"[truth_limit] prototype AO in Dr.Jit: {common.fmt_s(t_ao['median'])}, ratio "
-              f"{proto['AO in Dr.Jit']['overhead_ratio']:.2f}, differing pixels {proto['AO in Dr.Jit']['pixels_differing']}",
-              file=sys.stderr)
+        ref["ao"] = {"reference": "trace_ao(fast=False)", "ref_s": t_ref,
+                     "overhead_ratio": t_ref["median"] / passes["ao"]["bare_s"]["median"],
+                     "speedup": t_ref["median"] / passes["ao"]["pass_s"]["median"],
+                     "bit_identical": bool(np.array_equal(ao_fast.ao, ao_ref.ao, equal_nan=True)
+                                           and np.array_equal(ao_fast.stderr, ao_ref.stderr, equal_nan=True)),
+                     "pixels_differing": int((ao_fast.ao != ao_ref.ao)[fin].sum())}
+        for k, e in ref.items():
+            print(f"[truth_limit] reference {k}: {common.fmt_s(e['ref_s']['median'])}, ratio {e['overhead_ratio']:.2f}, "
+                  f"speed-up {e['speedup']:.1f}, bit-identical {e['bit_identical']}", file=sys.stderr)
+        proto = {"reference": ref}
         rec["prototype"] = proto
     rec["goal_ratio"] = GOAL
     return rec.save(args.out)
