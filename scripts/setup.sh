@@ -10,7 +10,14 @@ SUDO=""
 if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
 
 need_pkgs=()
-have_llvm() { ls /usr/lib/*/libLLVM-1[6-9]*.so* /usr/lib/*/libLLVM-[2-9][0-9]*.so* /usr/lib/llvm-1[6-9]/lib/libLLVM*.so* >/dev/null 2>&1; }
+have_llvm() {  # any libLLVM >= 16 (Dr.Jit 1.5's CPU backend aborts on 15)
+  local f
+  for f in /usr/lib/*/libLLVM-1[6-9]*.so* /usr/lib/*/libLLVM-[2-9][0-9]*.so* /usr/lib/*/libLLVM.so.1[6-9]* \
+           /usr/lib/*/libLLVM.so.[2-9][0-9]* /usr/lib/llvm-1[6-9]/lib/libLLVM*.so* /usr/lib/llvm-[2-9][0-9]/lib/libLLVM*.so*; do
+    [ -e "$f" ] && return 0
+  done
+  return 1
+}
 have_llvm || need_pkgs+=("llvm")
 ls /usr/lib/*/libEGL_mesa.so.0 >/dev/null 2>&1 || need_pkgs+=(libegl1 libegl-mesa0 libgl1-mesa-dri libgles2)
 if [ "${SHADOWCHECK_BROWSER:-1}" = 1 ]; then command -v chromium >/dev/null 2>&1 || need_pkgs+=(chromium); fi
