@@ -97,6 +97,19 @@ def eye_depth(view: View, positions: np.ndarray) -> np.ndarray:
     return rel @ view.forward
 
 
+def mitsuba_look_at(eye, target, up) -> np.ndarray:
+    """Mitsuba's look_at camera-to-world matrix (columns: left, up, forward, eye),
+    float64: the `View.to_world` a scene's <lookat> gives."""
+    eye, target, up = (np.asarray(v, np.float64) for v in (eye, target, up))
+    f = target - eye
+    f /= np.linalg.norm(f)
+    left = np.cross(up, f)
+    left /= np.linalg.norm(left)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = left, np.cross(f, left), f, eye
+    return m
+
+
 def look_at(eye, target, up) -> np.ndarray:
     """OpenGL-style view matrix (world -> eye frame looking along -z), float64."""
     eye, target, up = (np.asarray(v, np.float64) for v in (eye, target, up))

@@ -96,3 +96,13 @@ def test_orthographic_scaled(tmp_path, transform):
               f'<transform name="to_world">{transform}</transform>FILM</sensor>')
     view, o, d = check(tmp_path, sensor, 72, 40)
     assert np.allclose(d, view.forward, atol=DIR_TOL), "parallel rays"
+
+
+def test_mitsuba_look_at_matches_mitsubas_own():
+    from shadowcheck import camera
+    from shadowcheck.truth.variant import mitsuba
+
+    mi = mitsuba()
+    for eye, target, up in [((5.5, 4.5, 6.5), (0, 0.4, 0), (0, 1, 0)), ((-3, 1, 2), (1, 0, -1), (0, 0, 1))]:
+        theirs = np.array(mi.ScalarTransform4f().look_at(origin=eye, target=target, up=up).matrix, np.float64)
+        assert np.allclose(camera.mitsuba_look_at(eye, target, up), theirs, atol=1e-6)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from shadowcheck import camera
 from shadowcheck import lightspace as ls
 from shadowcheck.errors import InputError
 from shadowcheck.scene import Light, View
@@ -19,14 +20,7 @@ BOUNDS = (np.array([-2.0, 0.0, -2.0]), np.array([2.0, 1.0, 2.0]))
 
 def mitsuba_to_world(eye, target, up):
     """Mitsuba's look_at: columns (left, up, forward, eye)."""
-    eye, target, up = (np.asarray(v, np.float64) for v in (eye, target, up))
-    f = target - eye
-    f /= np.linalg.norm(f)
-    left = np.cross(up, f)
-    left /= np.linalg.norm(left)
-    m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = left, np.cross(f, left), f, eye
-    return m
+    return camera.mitsuba_look_at(eye, target, up)
 
 
 def spot_down(cutoff=30.0):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from shadowcheck import camera
 from shadowcheck import lightspace as ls
 from shadowcheck.buffers import BACKGROUND, FACING_AWAY, LIT, OUTSIDE, SHADOWED, GBuffer
 from shadowcheck.camera import eye_depth, primary_rays
@@ -57,14 +58,7 @@ BOX_HI = np.array([0.5, 1.0, 0.5])
 
 def mitsuba_to_world(eye, target, up):
     """Mitsuba's look_at camera frame: columns (left, up, forward, eye)."""
-    eye, target, up = (np.asarray(v, np.float64) for v in (eye, target, up))
-    f = target - eye
-    f /= np.linalg.norm(f)
-    left = np.cross(up, f)
-    left /= np.linalg.norm(left)
-    m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = left, np.cross(f, left), f, eye
-    return m
+    return camera.mitsuba_look_at(eye, target, up)
 
 
 def plane_mesh(shape_id=0, half=PLANE_HALF):

@@ -47,13 +47,7 @@ ID_AGREEMENT = 0.999
 
 def mitsuba_view(eye, target, up=(0, 1, 0), width=96, height=72, fov_x=60.0, kind="perspective") -> View:
     """A View with Mitsuba's camera frame (x left, y up, z forward), like the loader makes."""
-    eye, target, up = (np.asarray(v, np.float64) for v in (eye, target, up))
-    f = target - eye
-    f /= np.linalg.norm(f)
-    left = np.cross(up, f)
-    left /= np.linalg.norm(left)
-    m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = left, np.cross(f, left), f, eye
+    m = camera.mitsuba_look_at(eye, target, up)
     return View(name="cam", kind=kind, to_world=m, width=width, height=height, near=0.05, far=50.0, fov_x_deg=fov_x)
 
 
