@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+import cli_in_process
+
 from shadowcheck import check as ck
 from shadowcheck.errors import InputError
 
@@ -25,24 +27,9 @@ BUNDLED = ROOT / "shadowcheck.toml"
 SCENE = "scenes/spot_box_sphere.xml"
 
 
-def cli(args, monkeypatch=None, cwd=None):
-    """Run the CLI in-process: (exit code, stdout, stderr) via capsys-free capture."""
-    import io
-    import contextlib
-
-    from shadowcheck.cli import main
-    from shadowcheck.cli_report import register
-
-    if "check" not in main.commands:
-        register(main)
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            main(args)
-            code = 0
-        except SystemExit as exc:
-            code = exc.code if isinstance(exc.code, int) else 1
-    return code, out.getvalue(), err.getvalue()
+def cli(args):
+    """The CLI in-process: (exit code, stdout, stderr)."""
+    return cli_in_process.run(args)
 
 
 def write(tmp_path, text, name="shadowcheck.toml"):

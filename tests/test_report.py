@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+import cli_in_process
+
 from shadowcheck import images
 from shadowcheck import results as results_format
 from shadowcheck.errors import InputError
@@ -268,22 +270,7 @@ def test_bad_results_folder_is_one_line(tmp_path, lines, fmt, fragment):
 
 def cli(args):
     """The CLI in-process: (exit code, stdout, stderr)."""
-    import contextlib
-    import io
-
-    from shadowcheck.cli import main
-    from shadowcheck.cli_report import register
-
-    if "report" not in main.commands:
-        register(main)
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            main(args)
-            code = 0
-        except SystemExit as exc:
-            code = exc.code if isinstance(exc.code, int) else 1
-    return code, out.getvalue(), err.getvalue()
+    return cli_in_process.run(args)
 
 
 def test_cli_report_exit_codes(built, tmp_path):
