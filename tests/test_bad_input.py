@@ -221,10 +221,6 @@ def test_damaged_reference_entry_is_rebuilt_with_one_warning(tmp_path, built_sto
 
 
 def test_results_folder_of_an_older_format(tmp_path):
-    from shadowcheck.cli import main
-
-    if "report" not in main.commands:
-        pytest.skip("the report command does not exist yet")
     results = tmp_path / "results"
     results.mkdir()
     (results / "format.json").write_text(json.dumps({"format": "shadowcheck-results", "version": 0}))

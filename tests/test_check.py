@@ -292,20 +292,9 @@ def test_metric_names_match_a_real_record():
 # ---------------------------------------------------------------- end to end: the bundled thresholds
 
 
-def _renderers_or_skip():
-    try:
-        import shadowcheck.raster.gbuffer  # noqa: F401
-        import shadowcheck.raster.shadowmap  # noqa: F401
-        import shadowcheck.truth.loader  # noqa: F401
-        import shadowcheck.truth.trace  # noqa: F401
-    except Exception as exc:  # the renderers are other modules of this project
-        pytest.skip(f"renderers not importable: {type(exc).__name__}: {exc}")
-
-
 @pytest.fixture(scope="module")
 def bundled_run(tmp_path_factory):
     """The bundled gate, run once: its outputs and a private copy of the reference store."""
-    _renderers_or_skip()
     tmp = tmp_path_factory.mktemp("bundled")
     ref = tmp / "reference"
     if (ROOT / "reference").is_dir():

@@ -108,7 +108,6 @@ def test_compare_json_metrics_identical_across_processes(tmp_path):
 
 
 def test_sweep_with_one_and_two_workers_agrees(tmp_path):
-    pytest.importorskip("shadowcheck.executors")
     sweep = tmp_path / "hard.toml"
     sweep.write_text(f"""scenes = ["{HARD / 'degenerate.xml'}", "{HARD / 'far_origin_1e4.xml'}"]
 lights = "all"

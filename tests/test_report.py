@@ -300,13 +300,10 @@ def test_rebuild_replaces_old_runs(built, tmp_path):
 
 @pytest.mark.slow
 def test_report_from_real_compare_records(tmp_path, request):
-    try:
-        from shadowcheck import compare as cmp
-        from shadowcheck.config import ShadowConfig
-        from shadowcheck.reference import ReferenceStore
-        from shadowcheck.truth.loader import load_scene
-    except Exception as exc:
-        pytest.skip(f"renderers not importable: {type(exc).__name__}: {exc}")
+    from shadowcheck import compare as cmp
+    from shadowcheck.config import ShadowConfig
+    from shadowcheck.reference import ReferenceStore
+    from shadowcheck.truth.loader import load_scene
     gl = request.getfixturevalue("gl_session")  # conftest's one GL context
     results = tmp_path / "results"
     (results / "runs").mkdir(parents=True)

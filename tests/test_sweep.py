@@ -330,7 +330,6 @@ def test_cli_errors_are_one_line_exit_2(tmp_path, inline_sweep):
 
 
 def test_ao_section_runs_ssao_against_ao_truth(tmp_path):
-    pytest.importorskip("shadowcheck.ao_run")
     body = "[ao]\nmethod = [\"crytek\", \"gtao\"]\nradius = 0.5\nsamples = 8\ntruth_samples = 16\n"
     toml = write_sweep(tmp_path / "s.toml", [SPOT], body, size=(64, 48))
     con, buf = console()
