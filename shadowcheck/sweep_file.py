@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from shadowcheck.errors import InputError
+from shadowcheck.paths import display_path
 
 MAX_RUNS = 100_000
 TOP_LEVEL_KEYS = ("name", "description", "scenes", "sensors", "lights", "width", "height")
@@ -39,11 +40,6 @@ class Sweep:
     name: str = ""
 
 
-def _display_path(path: Path) -> str:
-    rel = os.path.relpath(path)
-    return rel if not rel.startswith("..") else str(path)
-
-
 def _indices(value, where: str, what: str):
     if value == "all":
         return None
@@ -68,7 +64,7 @@ def load_sweep(path) -> Sweep:
     import tomllib
 
     path = Path(path)
-    where = _display_path(path.absolute())
+    where = display_path(path.absolute())
     try:
         data = tomllib.loads(path.read_text())
     except FileNotFoundError:
@@ -110,9 +106,9 @@ def parse_sweep(data: dict, *, where: str = "<sweep>", base: Path | None = None)
             raise InputError(f"{w}: unknown key(s) {', '.join(sorted(extra))} (allowed: path, sensors, lights)")
         p = (base / entry["path"]).resolve()
         if not p.is_file():
-            raise InputError(f"{w}: no such scene file: {entry['path']} (relative to {_display_path(base)})")
+            raise InputError(f"{w}: no such scene file: {entry['path']} (relative to {display_path(base)})")
         scenes.append(SceneEntry(
-            path=str(p), label=_display_path(p),
+            path=str(p), label=display_path(p),
             sensors=_indices(entry["sensors"], w, "sensors") if "sensors" in entry else sensors,
             lights=_indices(entry["lights"], w, "lights") if "lights" in entry else lights,
         ))
