@@ -33,6 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from make_meshes import write_ply  # noqa: E402  (the one PLY writer of the project's generators)
+
 ROOT = Path(__file__).resolve().parent.parent
 SCENE = ROOT / "scenes" / "long_view.xml"
 BOARDS = ROOT / "scenes" / "lispsm_boards.xml"
@@ -98,21 +101,6 @@ def ground_grid(half: float) -> tuple[np.ndarray, np.ndarray]:
     b, c, d = a + m, a + m + 1, a + 1  # (i+1, j), (i+1, j+1), (i, j+1)
     faces = np.concatenate([np.stack([a, d, c], -1), np.stack([a, c, b], -1)])
     return verts, faces.astype(np.int32)
-
-
-def write_ply(path: Path, verts: np.ndarray, faces: np.ndarray) -> None:
-    """Binary little-endian PLY with float vertices and uchar/int face lists."""
-    header = (
-        "ply\nformat binary_little_endian 1.0\n"
-        f"element vertex {len(verts)}\nproperty float x\nproperty float y\nproperty float z\n"
-        f"element face {len(faces)}\nproperty list uchar int vertex_indices\nend_header\n"
-    ).encode("ascii")
-    rec = np.zeros(len(faces), dtype=[("n", "u1"), ("idx", "<i4", (3,))])
-    rec["n"], rec["idx"] = 3, faces
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_bytes(header + verts.astype("<f4").tobytes() + rec.tobytes())
-    tmp.replace(path)
 
 
 def f3(x: float) -> str:

@@ -100,6 +100,7 @@ def write_ply(path: Path, verts: np.ndarray, faces: np.ndarray) -> None:
     ).encode("ascii")
     face_rec = np.zeros(len(faces), dtype=[("n", "u1"), ("idx", "<i4", (3,))])
     face_rec["n"], face_rec["idx"] = 3, faces
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     tmp.write_bytes(header + verts.astype("<f4").tobytes() + face_rec.tobytes())
     tmp.replace(path)

@@ -17,11 +17,10 @@ import numpy as np
 from shadowcheck.buffers import AOTruth, GBuffer, Truth
 from shadowcheck.config import AOTruthConfig, SSAOConfig
 from shadowcheck.errors import InputError
-from shadowcheck.compare import TruthInfo
+from shadowcheck.compare import TruthInfo, run_provenance
 from shadowcheck.jsonio import dumps
 from shadowcheck.metrics.alignment import alignment
 from shadowcheck.metrics.ao import ao_metrics
-from shadowcheck.provenance import machine, package_versions
 from shadowcheck.reference import ReferenceStore, entry_key
 from shadowcheck.scene import Scene, View
 from shadowcheck.truth_file import write_atomic
@@ -108,19 +107,9 @@ def result_record(scene: Scene, sensor: int, view: View, ssao: SSAOConfig, truth
         },
         "raster": {"method": ssao.method, "taps_per_pixel": raster.taps},
         "alignment": alignment(truth_gb, raster.gbuffer),
-        "timing": {
-            "truth_s": info.seconds,
-            "truth_cached": info.cached,
-            "raster_s": float(sum(raster.timings.values())),  # every pass, G-buffer included (as `compare`)
-            "ssao_s": float(sum(v for k, v in raster.timings.items() if k != "gbuffer")),
-            "raster_passes": dict(raster.timings),
-            "timer": raster.timer,
-            "device": raster.device,
-        },
-        "truth_key": info.key,
-        "machine": machine(),
-        "versions": package_versions(),
+        **run_provenance(info, raster),
     }
+    record["timing"]["ssao_s"] = float(sum(v for k, v in raster.timings.items() if k != "gbuffer"))
     return record, pixel_images
 
 

@@ -158,10 +158,19 @@ def result_record(scene: Scene, sensor: int, view: View, light: Light, config: S
         "config": config.as_dict(),
         "metrics": metrics,
         "alignment": alignment(truth_gb, raster.gbuffer),
+        **run_provenance(info, raster),
+    }
+    return record, pixel_images
+
+
+def run_provenance(info: TruthInfo, raster) -> dict:
+    """The record keys every run kind shares: timings (what each one measured, on
+    what device), the truth entry, the machine and the versions (invariant 6)."""
+    return {
         "timing": {
             "truth_s": info.seconds,
             "truth_cached": info.cached,
-            "raster_s": float(sum(raster.timings.values())),
+            "raster_s": float(sum(raster.timings.values())),  # every pass, the G-buffer included
             "raster_passes": dict(raster.timings),
             "timer": raster.timer,
             "device": raster.device,
@@ -170,7 +179,6 @@ def result_record(scene: Scene, sensor: int, view: View, light: Light, config: S
         "machine": machine(),
         "versions": package_versions(),
     }
-    return record, pixel_images
 
 
 def write_outputs(out_dir: Path, view_light, truth_gb: GBuffer, truth_light: LightTruth, raster: ShadowRaster,
