@@ -12,12 +12,133 @@ its precision on both sides; `origin` says where the scene frame sits.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
 VIEW_KINDS = ("perspective", "orthographic")
+#: How a cut-out's opacity texture is addressed outside [0, 1) (Mitsuba's bitmap `wrap_mode`).
+CUTOUT_WRAPS = ("repeat", "mirror", "clamp")
+#: How it is filtered (Mitsuba's bitmap `filter_type`; glTF NEAREST -> 'nearest', LINEAR -> 'bilinear').
+CUTOUT_FILTERS = ("bilinear", "nearest")
+
+
+@dataclass(frozen=True, eq=False)
+class Cutout:
+    """An alpha-tested (cut-out) surface: opaque where opacity >= cutoff, a hole elsewhere,
+    on both sides, for every ray (camera and shadow) and every raster pass (Mitsuba's
+    `mask` BSDF thresholded at 0.5; glTF alphaMode MASK with its alphaCutoff).
+
+    opacity: a constant float, or an (H, W) float32 texture of the values Mitsuba's
+    `eval_1` reads (linear, after any sRGB conversion; luminance of a colour texture).
+    Row order and uv convention are Mitsuba's bitmap texture's (and glTF's): texel
+    (row i, column j) covers u in [j/W, (j+1)/W) and v in [i/H, (i+1)/H), so v = 0 is
+    row 0, the *first* row of the image file (its top), with no flip.
+    wrap: 'repeat' (default), 'mirror' or 'clamp', applied to integer texel indices.
+    filter: 'bilinear' (default; texel centres at (j + 0.5)/W, (i + 0.5)/H, the four
+    neighbours of uv * (W, H) - 0.5, each index wrapped) or 'nearest' (the texel that
+    holds uv * (W, H), floored).
+    to_uv: (3, 3) float64 affine transform applied to the shape's uv before the lookup
+    (Mitsuba's bitmap `to_uv`): uv' = to_uv[:2, :2] @ uv + to_uv[:2, 2].
+    source: what the opacity came from (a file name, 'constant', ...), for messages.
+
+    `opacity_at` is the float64 reference lookup; the truth (truth/cutout.py) and the
+    raster shaders follow it, and tests check it against Mitsuba's own bitmap texture.
+    """
+
+    opacity: float | np.ndarray = 1.0
+    cutoff: float = 0.5
+    wrap: str = "repeat"
+    filter: str = "bilinear"
+    to_uv: np.ndarray = field(default_factory=lambda: np.eye(3))
+    source: str = ""
+
+    def __post_init__(self):
+        if self.wrap not in CUTOUT_WRAPS:
+            raise ValueError(f"cut-out wrap must be one of {', '.join(CUTOUT_WRAPS)}, got {self.wrap!r}")
+        if self.filter not in CUTOUT_FILTERS:
+            raise ValueError(f"cut-out filter must be one of {', '.join(CUTOUT_FILTERS)}, got {self.filter!r}")
+        if not np.isfinite(self.cutoff):
+            raise ValueError(f"cut-out cutoff must be finite, got {self.cutoff!r}")
+        object.__setattr__(self, "cutoff", float(self.cutoff))
+        if self.textured:
+            tex = np.ascontiguousarray(self.opacity, np.float32)
+            if tex.ndim != 2 or tex.shape[0] < 1 or tex.shape[1] < 1:
+                raise ValueError(f"cut-out opacity texture must be (H, W), got shape {tex.shape}")
+            if not np.isfinite(tex).all():
+                raise ValueError("cut-out opacity texture has non-finite values")
+            tex.setflags(write=False)
+            object.__setattr__(self, "opacity", tex)
+        else:
+            value = float(self.opacity)
+            if not np.isfinite(value):
+                raise ValueError(f"cut-out opacity must be finite, got {self.opacity!r}")
+            object.__setattr__(self, "opacity", value)
+        m = np.array(self.to_uv, np.float64)
+        if m.shape != (3, 3) or not np.isfinite(m).all():
+            raise ValueError(f"cut-out to_uv must be a finite (3, 3) matrix, got shape {m.shape}")
+        m.setflags(write=False)
+        object.__setattr__(self, "to_uv", m)
+
+    @property
+    def textured(self) -> bool:
+        return isinstance(self.opacity, np.ndarray) and self.opacity.ndim > 0
+
+    @property
+    def constant_hole(self) -> bool:
+        """A constant opacity below the cutoff: the whole surface is a hole."""
+        return not self.textured and self.opacity < self.cutoff
+
+    def opacity_at(self, uv) -> np.ndarray:
+        """(N,) float64 opacity at (N, 2) shape uvs, the way Mitsuba's bitmap texture
+        evaluates it (`to_uv`, then `filter` with `wrap` on texel indices)."""
+        uv = np.asarray(uv, np.float64).reshape(-1, 2)
+        if not self.textured:
+            return np.full(len(uv), self.opacity)
+        m = self.to_uv
+        u = m[0, 0] * uv[:, 0] + m[0, 1] * uv[:, 1] + m[0, 2]
+        v = m[1, 0] * uv[:, 0] + m[1, 1] * uv[:, 1] + m[1, 2]
+        tex = self.opacity.astype(np.float64)
+        h, w = tex.shape
+        if self.filter == "nearest":
+            j = _wrap_index(np.floor(u * w), w, self.wrap)
+            i = _wrap_index(np.floor(v * h), h, self.wrap)
+            return tex[i, j]
+        x, y = u * w - 0.5, v * h - 0.5
+        x0, y0 = np.floor(x), np.floor(y)
+        fx, fy = x - x0, y - y0
+        j0, j1 = _wrap_index(x0, w, self.wrap), _wrap_index(x0 + 1, w, self.wrap)
+        i0, i1 = _wrap_index(y0, h, self.wrap), _wrap_index(y0 + 1, h, self.wrap)
+        top = (1.0 - fx) * tex[i0, j0] + fx * tex[i0, j1]
+        bottom = (1.0 - fx) * tex[i1, j0] + fx * tex[i1, j1]
+        return (1.0 - fy) * top + fy * bottom
+
+    def cut_at(self, uv) -> np.ndarray:
+        """(N,) bool: True where the surface is a hole (opacity < cutoff)."""
+        return self.opacity_at(uv) < self.cutoff
+
+    def fingerprint(self) -> str:
+        """A deterministic text of everything that decides the holes (for content hashes)."""
+        if self.textured:
+            tex = self.opacity
+            opacity = f"texture {tex.shape[0]}x{tex.shape[1]} {hashlib.sha256(tex.tobytes()).hexdigest()}"
+        else:
+            opacity = f"constant {self.opacity!r}"
+        return (f"cutout opacity={opacity} cutoff={self.cutoff!r} wrap={self.wrap} filter={self.filter} "
+                f"to_uv={[float(x) for x in self.to_uv.ravel()]}")
+
+
+def _wrap_index(i: np.ndarray, n: int, wrap: str) -> np.ndarray:
+    """Integer texel indices (given as floats) wrapped into [0, n) like Dr.Jit's textures."""
+    i = i.astype(np.int64)
+    if wrap == "clamp":
+        return np.clip(i, 0, n - 1)
+    if wrap == "repeat":
+        return np.mod(i, n)
+    i = np.mod(i, 2 * n)  # mirror: ... 1 0 | 0 1 ... n-1 | n-1 ... 0 | 0 ...
+    return np.where(i >= n, 2 * n - 1 - i, i)
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,6 +148,10 @@ class Mesh:
     vertices: (V, 3) float32, scene frame. faces: (F, 3) int32 into vertices.
     shape_id: index of the shape in `Scene.meshes` (the id written to G-buffers).
     source: the Mitsuba plugin it came from ('ply', 'obj', 'sphere', ...).
+    uvs: (V, 2) float32 texture coordinates per vertex, or None; loaded where a
+    cut-out needs them (a textured `cutout` requires them).
+    cutout: the alpha test that makes parts of the surface holes (`Cutout`), or None
+    for an opaque surface. Both default to None, so a mesh without them is opaque.
     """
 
     name: str
@@ -34,6 +159,26 @@ class Mesh:
     vertices: np.ndarray
     faces: np.ndarray
     source: str
+    uvs: np.ndarray | None = None
+    cutout: Cutout | None = None
+
+    def __post_init__(self):
+        if self.uvs is not None:
+            uvs = np.ascontiguousarray(self.uvs, np.float32)
+            if uvs.shape != (len(self.vertices), 2):
+                raise ValueError(f"mesh '{self.name}': uvs must be ({len(self.vertices)}, 2), got {uvs.shape}")
+            if not np.isfinite(uvs).all():
+                raise ValueError(f"mesh '{self.name}': non-finite uvs")
+            object.__setattr__(self, "uvs", uvs)
+        if self.cutout is not None and self.cutout.textured and self.uvs is None:
+            raise ValueError(f"mesh '{self.name}': a textured cut-out needs uvs")
+
+    def cutout_fingerprint(self) -> str:
+        """'' for an opaque mesh; else the cut-out and the uvs it reads (for content hashes)."""
+        if self.cutout is None:
+            return ""
+        uvs = "none" if self.uvs is None else hashlib.sha256(self.uvs.tobytes()).hexdigest()
+        return f"shape {self.shape_id} {self.cutout.fingerprint()} uvs={uvs}"
 
 
 @dataclass(frozen=True, eq=False)
@@ -264,6 +409,19 @@ def frame_about(axis: np.ndarray) -> np.ndarray:
     x = np.array([1.0 + sign * z[0] * z[0] * a, sign * b, -sign * z[0]])
     y = np.array([b, sign + z[1] * z[1] * a, -z[1]])
     return np.stack([x, y, z], axis=1)
+
+
+def hash_with_cutouts(content_hash: str, meshes) -> str:
+    """`content_hash` when no mesh is a cut-out (so opaque scenes keep their hashes);
+    else a hash of it and every cut-out with its uvs: every loader (XML, glTF) folds the
+    holes into the scene's hash with this, whatever files they came from."""
+    parts = [m.cutout_fingerprint() for m in meshes]
+    if not any(parts):
+        return content_hash
+    digest = hashlib.sha256(f"{content_hash}\n".encode())
+    for part in parts:
+        digest.update(part.encode() + b"\n")
+    return digest.hexdigest()
 
 
 @dataclass(frozen=True, eq=False)

@@ -46,7 +46,7 @@ import numpy as np
 from shadowcheck.errors import InputError
 from shadowcheck.lights import LIGHT_KINDS
 from shadowcheck.model.options import MAX_IMAGE_SIDE
-from shadowcheck.model.scene import VIEW_KINDS, AreaEmitter, Light, Mesh, Scene, View, area_light
+from shadowcheck.model.scene import VIEW_KINDS, AreaEmitter, Light, Mesh, Scene, View, area_light, hash_with_cutouts
 from shadowcheck.model.tessellate import ANALYTIC_SHAPES, TESSELLATION_VERSION, transform_mesh, unit_shape
 
 log = logging.getLogger(__name__)
@@ -576,7 +576,7 @@ class _Loader:
             lights=tuple(lights),
             ignored_emitters=tuple(ignored),
             origin=origin,
-            content_hash=content_hash,
+            content_hash=hash_with_cutouts(content_hash, meshes),  # the holes are content too
         )
         return scene, LoadReport(tuple(dropped), tuple(self.hashed_files), 0.0)
 
