@@ -55,10 +55,10 @@ def main():
 
 def _register_commands() -> None:
     """One module per command family (shadowcheck.cli.<command>)."""
-    from shadowcheck.cli import ao, check, compare, doctor, reference, report, sweep, truth
+    from shadowcheck.cli import ao, check, compare, doctor, reference, report, sweep, truth, views
 
     for command in (doctor.doctor, truth.truth, compare.compare, ao.ao, sweep.sweep, reference.reference,
-                    report.report, check.check):
+                    report.report, check.check, views.views):
         main.add_command(command)
 
 
