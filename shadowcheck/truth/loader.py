@@ -129,6 +129,8 @@ def load_scene(source, *, name: str | None = None) -> Scene:
 
 def load_scene_with_report(source, *, name: str | None = None) -> tuple[Scene, LoadReport]:
     """`load_scene`, also returning a `LoadReport` (dropped triangles, hashed files)."""
+    if not isinstance(source, dict) and os.fspath(source).lower().endswith((".gltf", ".glb")):
+        return _load_gltf(source, name)  # shadowcheck.formats.gltf.EXTENSIONS
     from shadowcheck.truth import variant
     from shadowcheck.truth.trace import release_memory
 
@@ -543,25 +545,7 @@ class _Loader:
                 self.fail(f"{self.label}: emitter {k} has unsupported type '{plugin}' (supported: {', '.join(SUPPORTED_EMITTERS)})")
             lights.append(self._light(len(lights), plugin, item))
 
-        # Re-centre on the bounding box, in float64, before rounding to float32.
-        nonempty = [v for _, _, v, _ in raw if len(v)]
-        if not nonempty or not any(len(f) for *_, f in raw):
-            self.fail(f"{self.label}: the scene has no geometry")
-        allv = np.concatenate(nonempty)
-        origin = 0.5 * (allv.min(axis=0) + allv.max(axis=0))
-        meshes, dropped = [], []
-        for sid, (name, plugin, v, f) in enumerate(raw):
-            v32 = (v - origin).astype(np.float32)
-            if len(f):
-                cross = np.cross(v32[f[:, 1]].astype(np.float64) - v32[f[:, 0]], v32[f[:, 2]].astype(np.float64) - v32[f[:, 0]])
-                keep = np.any(cross != 0.0, axis=1)
-                dropped.append(int((~keep).sum()))
-                f = f[keep]
-            else:
-                dropped.append(0)
-            meshes.append(Mesh(name, sid, v32, np.ascontiguousarray(f, dtype=np.int32), plugin))
-        if not any(len(m.faces) for m in meshes):
-            self.fail(f"{self.label}: the scene has no geometry (every triangle has zero area)")
+        origin, meshes, dropped = recentre(self.label, raw)
         views = [_shift_view(v, origin) for v in views]
         lights = [None if li is None else _shift_light(li, origin) for li in lights]
         if area_shapes:
@@ -684,26 +668,7 @@ class _Loader:
         return area_light(index, mesh.name, emitter)
 
     def _check_reach(self, raw, origin, views, lights):
-        """Every coordinate of the re-centred scene must stay within MAX_COORDINATE."""
-        limit = MAX_COORDINATE
-        for sid, (name, _, v, _) in enumerate(raw):
-            if len(v):
-                reach = float(np.abs(v - origin).max())
-                if not reach <= limit:
-                    self.fail(f"{self.label}: shape {sid} ('{name}'): vertices {reach:.3g} units from the scene's centre "
-                              f"(at most {limit:.0e} is supported: float32 rendering)")
-        for k, view in enumerate(views):
-            reach = float(np.abs(view.eye).max())
-            if not reach <= limit:
-                self.fail(f"{self.label}: sensor {k} ('{view.name}'): eye {reach:.3g} units from the scene's centre "
-                          f"(at most {limit:.0e} is supported)")
-        for li in lights:
-            if li.position is not None:
-                reach = float(np.abs(li.position).max())
-                if not reach <= limit:
-                    hint = "; use a directional light" if li.kind == "point" else ""
-                    self.fail(f"{self.label}: light {li.index} ('{li.name}'): position {reach:.3g} units from the "
-                              f"scene's centre (at most {limit:.0e} is supported{hint})")
+        check_reach(self.label, raw, origin, views, lights)
 
     def _view(self, k: int, sensor) -> View:
         mi = self.mi
@@ -764,13 +729,23 @@ class _Loader:
             if kind == "spot":
                 position = to_world[:3, 3].copy()
                 cutoff, beam = _scalar(p["cutoff_angle"]), _scalar(p["beam_width"])
+        frustum = (0.0, 0.0)
+        if kind == "projector":  # its fov and its irradiance texture's aspect, from Mitsuba's own mapping
+            from shadowcheck.truth.projector import projector_frustum
+
+            position = to_world[:3, 3].copy()
+            if abs(np.linalg.det(to_world[:3, :3])) == 0.0:
+                self.fail(f"{tag}: singular to_world transform")
+            frustum = projector_frustum(self.mi, emitter, to_world)
+            if not all(np.isfinite(t) and t > 0.0 for t in frustum):
+                self.fail(f"{tag}: degenerate projector frustum (tangents {frustum[0]:.4g}, {frustum[1]:.4g})")
         values = [to_world.ravel(), [cutoff, beam]]
         values += [x for x in (position, direction) if x is not None]
         if not np.isfinite(np.concatenate(values)).all():
             self.fail(f"{tag}: non-finite position / direction / angles")
         return Light(
             index=index, name=name, kind=kind, position=position, direction=direction,
-            to_world=to_world, cutoff_deg=cutoff, beam_width_deg=beam,
+            to_world=to_world, cutoff_deg=cutoff, beam_width_deg=beam, frustum_tan=frustum,
         )
 
 
@@ -1087,6 +1062,73 @@ def _serialized_problem(data: bytes, shape_index) -> str | None:
         f, k = bad[0]
         return f"mesh {shape_index}: face {f} index {faces[f, k]} out of range (the mesh has {vertices} vertices)"
     return None
+
+
+def recentre(label: str, raw) -> tuple[np.ndarray, list[Mesh], list[int]]:
+    """Re-centre shapes on their bounding box, in float64, before rounding to float32; drop
+    the triangles that have zero area in float32. raw: (name, source, vertices (V, 3) float64
+    world, faces (F, 3) int) per shape, in shape-id order. Returns (origin, meshes, dropped
+    per shape id); InputError when there is no geometry. Every scene format goes through here."""
+    nonempty = [v for _, _, v, _ in raw if len(v)]
+    if not nonempty or not any(len(f) for *_, f in raw):
+        raise InputError(f"{label}: the scene has no geometry")
+    allv = np.concatenate(nonempty)
+    origin = 0.5 * (allv.min(axis=0) + allv.max(axis=0))
+    meshes, dropped = [], []
+    for sid, (name, plugin, v, f) in enumerate(raw):
+        v32 = (v - origin).astype(np.float32)
+        if len(f):
+            cross = np.cross(v32[f[:, 1]].astype(np.float64) - v32[f[:, 0]], v32[f[:, 2]].astype(np.float64) - v32[f[:, 0]])
+            keep = np.any(cross != 0.0, axis=1)
+            dropped.append(int((~keep).sum()))
+            f = f[keep]
+        else:
+            dropped.append(0)
+        meshes.append(Mesh(name, sid, v32, np.ascontiguousarray(f, dtype=np.int32), plugin))
+    if not any(len(m.faces) for m in meshes):
+        raise InputError(f"{label}: the scene has no geometry (every triangle has zero area)")
+    return origin, meshes, dropped
+
+
+def check_reach(label: str, raw, origin, views, lights):
+    """Every coordinate of the re-centred scene must stay within MAX_COORDINATE (views and
+    lights already in the re-centred frame)."""
+    limit = MAX_COORDINATE
+    for sid, (name, _, v, _) in enumerate(raw):
+        if len(v):
+            reach = float(np.abs(v - origin).max())
+            if not reach <= limit:
+                raise InputError(f"{label}: shape {sid} ('{name}'): vertices {reach:.3g} units from the scene's centre "
+                                 f"(at most {limit:.0e} is supported: float32 rendering)")
+    for k, view in enumerate(views):
+        reach = float(np.abs(view.eye).max())
+        if not reach <= limit:
+            raise InputError(f"{label}: sensor {k} ('{view.name}'): eye {reach:.3g} units from the scene's centre "
+                             f"(at most {limit:.0e} is supported)")
+    for li in lights:
+        if li.position is not None:
+            reach = float(np.abs(li.position).max())
+            if not reach <= limit:
+                hint = "; use a directional light" if li.kind == "point" else ""
+                raise InputError(f"{label}: light {li.index} ('{li.name}'): position {reach:.3g} units from the "
+                                 f"scene's centre (at most {limit:.0e} is supported{hint})")
+
+
+def _load_gltf(path, name: str | None) -> tuple[Scene, LoadReport]:
+    """A glTF scene (`shadowcheck.formats.gltf`, numpy only: no Mitsuba object is made),
+    re-centred and checked exactly like an XML scene."""
+    from shadowcheck.formats.gltf import read_gltf
+
+    t0 = time.perf_counter()
+    label = name or os.fspath(path)
+    content = read_gltf(os.fspath(path), label)
+    origin, meshes, dropped = recentre(label, content.shapes)
+    views = [_shift_view(v, origin) for v in content.views]
+    lights = [_shift_light(li, origin) for li in content.lights]
+    check_reach(label, content.shapes, origin, views, lights)
+    scene = Scene(path=label, meshes=tuple(meshes), views=tuple(views), lights=tuple(lights), origin=origin,
+                  content_hash=content.content_hash)
+    return scene, LoadReport(tuple(dropped), tuple(content.files), time.perf_counter() - t0)
 
 
 def _shift_view(view: View, origin: np.ndarray) -> View:
