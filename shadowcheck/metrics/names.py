@@ -104,6 +104,18 @@ METRICS: tuple[Metric, ...] = (
            "truth shadowed", over_evaluated=True),
     Metric("excluded_shape_mismatch", SHADOW, _PX, LOWER,
            "truth lit or shadowed pixels left out because the raster sees another shape there", "excluded"),
+    # ---- shadow kind: metrics.map_use (issue 19)
+    Metric("texel_utilisation", SHADOW, "fraction of texels", HIGHER,
+           "mean over the maps (cascades, cube faces) of the fraction of a map's texels that some evaluated "
+           "receiver pixel looks up (nearest compare texel); per map in shadow_maps.texel_utilisation",
+           "texel use"),
+    Metric("texel_utilisation_max", SHADOW, "fraction of texels", HIGHER,
+           "the best-used map's texel utilisation", "texel use max"),
+    Metric("seam_pixels", SHADOW, _PX, NEITHER,
+           "evaluated pixels in the seam bands before each inner cascade split (the blend bands, or 10 % of each "
+           "cascade's depth range without blending); 0 without cascades", "seam px"),
+    Metric("seam_misclassified_fraction", SHADOW, "fraction of seam pixels", LOWER,
+           "misclassified fraction over the seam pixels (null when there are none)", "seam misclassified"),
     # ---- ao kind: metrics.ao.ao_metrics
     Metric("rmse", AO, _AO, LOWER, "RMSE of raster AO against truth AO over evaluated pixels", "RMSE",
            over_evaluated=True),

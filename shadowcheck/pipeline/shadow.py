@@ -28,6 +28,7 @@ from shadowcheck.jsonio import finite
 from shadowcheck.model.options import (AREA_TRUTH_OPTIONS, LIGHT_MODEL_OPTIONS, MAX_PIXELS, MAX_SEED, VIEW_OPTIONS,
                                        AreaTruthConfig, OptionSet, Spelling)
 from shadowcheck.metrics.alignment import alignment
+from shadowcheck.metrics.map_use import map_use_metrics
 from shadowcheck.metrics.shadow import shadow_metrics
 from shadowcheck.metrics import soft as soft_metric_fns
 from shadowcheck.metrics.ssim import ssim_undefined
@@ -173,13 +174,17 @@ def result_record(scene: Scene, sensor: int, view: View, light: Light, config: S
     """The JSON object of design.md (and the per-pixel metric images). Values with no
     score are None, as in the JSON files (nan / inf only inside numpy)."""
     metrics, pixel_images = shadow_metrics(truth_gb, truth_light, raster, light)
+    maps = map_set(light, view, scene.bounds(), config)  # issue 19: texel utilisation and seams, beside the error
+    use, per_map_use = map_use_metrics(view, maps, truth_gb, truth_light, raster, pixel_images["mask"],
+                                       config.resolution)
+    metrics.update(use)
     filtered = config.filter != "hard"
     if filtered:  # issue 14 item 2: a filtered (fractional) visibility also gets the soft metrics
         metrics.update(hard_soft_metrics(truth_gb, truth_light, raster))
     record = {
         **run_header(scene, sensor, view, light),
         "config": config.as_dict(),
-        "shadow_maps": shadow_maps(scene, view, light, config),
+        "shadow_maps": {**shadow_maps(scene, view, light, config), "texel_utilisation": per_map_use},
         "metrics": metrics,
         "alignment": alignment(truth_gb, raster.gbuffer),
         **run_provenance(info, raster),

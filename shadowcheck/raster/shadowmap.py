@@ -73,6 +73,7 @@ from shadowcheck.model.scene import Light, View
 from shadowcheck.raster.readback import read_texture, to_gl_rows
 from shadowcheck.raster.uniforms import gl_matrix, set_array, set_uniform
 from shadowcheck.shadowmaps.body import clip_planes
+from shadowcheck.shadowmaps.cascades import blend_weight
 from shadowcheck.shadowmaps.frames import LightSpace, depth_derivative, map_coords, plane_depth_slope, texel_world_size
 from shadowcheck.shadowmaps.methods import MapSet
 
@@ -324,6 +325,8 @@ def resolve_defines(light: Light, maps: MapSet) -> dict:
     defines = {light_kind(light).define: None, "MAP_COUNT": len(maps.spaces)}
     if maps.select == "cascade":
         defines["CASCADES"] = None
+    if maps.blends:
+        defines["CASCADE_BLEND"] = None
     return defines
 
 
@@ -370,6 +373,8 @@ def render_resolve(rs, own, view: View, light: Light, config, maps: MapSet, atla
     set_uniform(rprog, "u_light_pos", tuple(float(x) for x in lpos))
     set_uniform(rprog, "u_light_dir", tuple(float(x) for x in ldir))
     set_uniform(rprog, "u_cos_cutoff", cos_cutoff)
+    for name, value in light_kind(light).resolve_uniforms(light, maps).items():  # the kind's own (a projector's frustum)
+        set_uniform(rprog, name, gl_matrix(value) if isinstance(value, np.ndarray) else value)
     set_uniform(rprog, "u_bias_world", float(config.bias_world))
     set_uniform(rprog, "u_bias_normal", float(config.bias_normal))
     if maps.select == "cascade":
@@ -385,13 +390,45 @@ def render_resolve(rs, own, view: View, light: Light, config, maps: MapSet, atla
     out.use()
     ctx.viewport = (0, 0, w, h)
     ctx.disable(moderngl.DEPTH_TEST)
-    with rs.gl.measure(timings, "resolve"):
-        out.clear(0.0, 0.0, 0.0, 0.0)
-        rvao.render(moderngl.TRIANGLES, vertices=3)
+    # A linear blend draws the pass twice: every band pixel in its own cascade, then in the next.
+    fixed = (BLEND_PRIMARY, BLEND_NEXT) if maps.blends and maps.blend_mode == "linear" else (-1.0,)
+    passes = []
+    for threshold in fixed:
+        if maps.blends:
+            set_uniform(rprog, "u_blend", float(maps.blend))
+            set_uniform(rprog, "u_blend_fixed", float(threshold))
+        seconds: dict = {}
+        with rs.gl.measure(seconds, "resolve"):
+            out.clear(0.0, 0.0, 0.0, 0.0)
+            rvao.render(moderngl.TRIANGLES, vertices=3)
+        timings["resolve"] = timings.get("resolve", 0.0) + seconds["resolve"]
+        passes.append((read_texture(main_t), read_texture(ids_t)))
     ctx.clear_samplers(0, units)
-    main = read_texture(main_t)
-    ids = read_texture(ids_t)
     rs.gl.check_error("resolve pass")
+    if len(passes) == 1:
+        return passes[0]
+    return linear_blend(view, maps, gbuffer, *passes[0], *passes[1])
+
+
+#: u_blend_fixed of the linear blend's two passes: a band pixel in its own cascade (the
+#: weight never exceeds 2), then in the next one (any weight > 0).
+BLEND_PRIMARY, BLEND_NEXT = 2.0, 0.0
+
+
+def linear_blend(view: View, maps: MapSet, gbuffer: GBuffer, main_a, ids_a, main_b, ids_b):
+    """The linear blend of the two passes: visibility (1 - t) v_own + t v_next with the
+    band weight t of the receiver's view depth (`cascades.blend_weight`), the state from
+    the blended visibility; every other output (texel, occluder, map index) is the
+    receiver's own cascade's. Where the next cascade decided no state, its own stands."""
+    main, ids = main_a.copy(), ids_a.copy()
+    ev_a = (ids_a[..., 0] == LIT) | (ids_a[..., 0] == SHADOWED)
+    ev_b = (ids_b[..., 0] == LIT) | (ids_b[..., 0] == SHADOWED)
+    both = ev_a & ev_b
+    p = gbuffer.position[both].astype(np.float64)
+    _, t = blend_weight(maps.splits, maps.blend, (p - view.eye) @ view.forward)
+    vis = (1.0 - t) * main_a[..., 0][both] + t * main_b[..., 0][both]
+    main[..., 0][both] = vis
+    ids[..., 0][both] = np.where(vis >= 0.5, LIT, SHADOWED)
     return main, ids
 
 
@@ -430,7 +467,9 @@ def shadow_report(gl, view: View, light: Light, config, maps: MapSet, gbuffer: G
             out[sel] = fn(spaces[k].texture_matrix, *(a[sel] for a in arrays))
         return out
 
-    kp = maps.index_of(p, view)
+    rows, cols = np.nonzero(ev)
+    blend_threshold = BLEND_PRIMARY if maps.blends and maps.blend_mode == "linear" else None
+    kp = maps.index_of(p, view, gl_pixels=(cols, h - 1 - rows), threshold=blend_threshold)
     dp = dir_at(p)
     cos_nl = np.einsum("ij,ij->i", n, -dp)
     sin_nl = np.sqrt(np.maximum(0.0, 1.0 - cos_nl**2))

@@ -15,7 +15,7 @@ from shadowcheck.errors import InputError
 from shadowcheck.model.camera import look_at, orthographic
 from shadowcheck.model.scene import Light, View
 from shadowcheck.shadowmaps.body import clip_planes, view_body, view_frustum_corners, visible_depth_range
-from shadowcheck.shadowmaps.cascades import pssm_splits
+from shadowcheck.shadowmaps.cascades import blend_bands, pssm_splits
 from shadowcheck.shadowmaps.frames import LightSpace, box_corners, grow_range, project, stable_up, transform_points
 from shadowcheck.shadowmaps.spot import spot_light_space
 
@@ -221,11 +221,16 @@ def lispsm_light_space(light: Light, view: View, bounds: tuple[np.ndarray, np.nd
 
 def lispsm_cascade_light_spaces(
     light: Light, view: View, bounds: tuple[np.ndarray, np.ndarray], count: int, split_lambda: float, *, n: float | None = None,
+    blend: float = 0.0, depth_range: tuple[float, float] | None = None,
 ) -> tuple[list[LightSpace], np.ndarray]:
     """LiSPSM inside each PSSM split: one warped map per slice, each with its own z_n
-    (the slice's near distance), body and n_opt. n: one override for every slice."""
+    (the slice's near distance), body and n_opt. n: one override for every slice.
+    blend: a slice also covers the blend band before its near split
+    (`cascades.blend_bands`); depth_range: split this range (SDSM: the G-buffer's)."""
     if light.kind != "directional":
         raise InputError(f"light {light.index} ({light.name}): cascades need a directional light, got {light.kind}")
-    rng = visible_depth_range(view, bounds) or (view.near, view.far)
+    rng = depth_range or visible_depth_range(view, bounds) or (view.near, view.far)
     splits = pssm_splits(rng[0], rng[1], count, split_lambda)
-    return [lispsm_directional(light, view, bounds, a, b, n=n) for a, b in zip(splits[:-1], splits[1:])], splits
+    starts = splits[:-1].copy()
+    starts[1:] -= blend_bands(splits, blend)[:-1]
+    return [lispsm_directional(light, view, bounds, a, b, n=n) for a, b in zip(starts, splits[1:])], splits

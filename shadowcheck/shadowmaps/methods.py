@@ -8,10 +8,10 @@ options as attributes (a `ShadowConfig`).
 
 | method        | light kinds        | options read                                 | maps                                   |
 | ------------- | ------------------ | -------------------------------------------- | -------------------------------------- |
-| `uniform`     | spot, directional  | snap_texels, resolution                      | `spot.spot_light_space` / `ortho.directional_light_space` |
+| `uniform`     | spot, directional, projector | snap_texels, resolution, cascade_fit, light_rotation | `spot.spot_light_space` / `ortho.directional_light_space` / `projector.projector_light_space` |
 | `lispsm`      | spot, directional  | lispsm_n                                     | `lispsm.lispsm_light_space`            |
-| `pssm`        | directional        | cascades, split_lambda, snap_texels, resolution | `cascades.cascade_light_spaces`     |
-| `lispsm-pssm` | directional        | cascades, split_lambda, lispsm_n             | `lispsm.lispsm_cascade_light_spaces`   |
+| `pssm`        | directional        | cascades, split_lambda, snap_texels, resolution, cascade_fit, light_rotation, blend_width, blend_mode | `cascades.cascade_light_spaces`     |
+| `lispsm-pssm` | directional        | cascades, split_lambda, lispsm_n, blend_width, blend_mode | `lispsm.lispsm_cascade_light_spaces`   |
 | `cube`        | point              | -                                            | `cube.cube_light_spaces`               |
 
 `cube` is a *sole* method: the only one of its light kind, used whatever method a
@@ -30,10 +30,13 @@ import numpy as np
 
 from shadowcheck.errors import InputError
 from shadowcheck.model.scene import Light, View
-from shadowcheck.shadowmaps.cascades import cascade_light_spaces, cascade_of
+from shadowcheck.model.options import Option
+from shadowcheck.shadowmaps.cascades import (BLEND_MODES, blend_weight, cascade_light_spaces, cascade_of,
+                                             dither_threshold)
 from shadowcheck.shadowmaps.cube import cube_face_of, cube_light_spaces
 from shadowcheck.shadowmaps.lispsm import LISPSM_BY_KIND, lispsm_cascade_light_spaces, lispsm_light_space
-from shadowcheck.shadowmaps.ortho import directional_light_space
+from shadowcheck.shadowmaps.ortho import CASCADE_FITS, LIGHT_ROTATIONS, directional_light_space
+from shadowcheck.shadowmaps.projector import projector_light_space
 from shadowcheck.shadowmaps.spot import spot_light_space
 
 Bounds = tuple[np.ndarray, np.ndarray]
@@ -51,18 +54,35 @@ class MapSet:
     spaces: list
     select: str = "single"
     splits: np.ndarray | None = None
+    #: cascade blend bands (`cascades.blend_bands`): fraction of each cascade's depth range
+    #: before its far split where the next one blends in (0: none), and how ('dither', 'linear').
+    blend: float = 0.0
+    blend_mode: str = "dither"
 
     def __len__(self) -> int:
         return len(self.spaces)
 
-    def index_of(self, points: np.ndarray, view: View) -> np.ndarray:
+    @property
+    def blends(self) -> bool:
+        return self.select == "cascade" and self.blend > 0 and len(self.spaces) > 1
+
+    def index_of(self, points: np.ndarray, view: View, *, gl_pixels: tuple | None = None,
+                 threshold: float | None = None) -> np.ndarray:
         """Index of the map that serves each of (N, 3) float64 scene-frame points,
         (N,) int64 (twin of the GLSL `map_of` in resolve_fs.glsl). A cube's faces share
-        their origin, the light's position."""
+        their origin, the light's position. In a cascade blend band the next cascade
+        serves a point when its weight exceeds `threshold` (the linear mode's two
+        passes: 2.0 never, 0.0 always), else the dither threshold of its GL pixel
+        (gl_pixels = (x, y) arrays)."""
         if self.select == "cube":
             return cube_face_of(points - self.spaces[0].origin)
         if self.select == "cascade":
-            return cascade_of(self.splits, (points - view.eye) @ view.forward)
+            depths = (points - view.eye) @ view.forward
+            if not self.blends:
+                return cascade_of(self.splits, depths)
+            k, t = blend_weight(self.splits, self.blend, depths)
+            th = threshold if threshold is not None else dither_threshold(*gl_pixels)
+            return k + (t > th)
         return np.zeros(len(points), np.int64)
 
 
@@ -112,8 +132,13 @@ def _uniform_spot(light, view, bounds, config) -> MapSet:
     return MapSet([spot_light_space(light, bounds)])
 
 
+def _uniform_projector(light, view, bounds, config) -> MapSet:
+    return MapSet([projector_light_space(light, bounds)])
+
+
 def _uniform_directional(light, view, bounds, config) -> MapSet:
-    return MapSet([directional_light_space(light, view, bounds, snap_resolution=_snap_resolution(config))])
+    return MapSet([directional_light_space(light, view, bounds, snap_resolution=_snap_resolution(config),
+                                           fit=config.cascade_fit, rotation=config.light_rotation)])
 
 
 def _lispsm(light, view, bounds, config) -> MapSet:
@@ -122,14 +147,35 @@ def _lispsm(light, view, bounds, config) -> MapSet:
 
 def _pssm(light, view, bounds, config) -> MapSet:
     spaces, splits = cascade_light_spaces(
-        light, view, bounds, config.cascades, config.split_lambda, snap_resolution=_snap_resolution(config)
+        light, view, bounds, config.cascades, config.split_lambda, snap_resolution=_snap_resolution(config),
+        fit=config.cascade_fit, rotation=config.light_rotation, blend=config.blend_width,
     )
-    return MapSet(spaces, "cascade", splits)
+    return MapSet(spaces, "cascade", splits, config.blend_width, config.blend_mode)
 
 
 def _lispsm_pssm(light, view, bounds, config) -> MapSet:
-    spaces, splits = lispsm_cascade_light_spaces(light, view, bounds, config.cascades, config.split_lambda, n=config.lispsm_n)
-    return MapSet(spaces, "cascade", splits)
+    spaces, splits = lispsm_cascade_light_spaces(light, view, bounds, config.cascades, config.split_lambda,
+                                                 n=config.lispsm_n, blend=config.blend_width)
+    return MapSet(spaces, "cascade", splits, config.blend_width, config.blend_mode)
+
+
+#: How directional maps and cascades are fitted and blended (issue 19: cascades as engines
+#: ship them). Declared here, once, as the pssm method's own options; every method that fits
+#: an orthographic map or cascades reads them (uniform on a directional light, pssm,
+#: lispsm-pssm, sdsm).
+CASCADE_OPTIONS = (
+    Option("cascade_fit", str, "tight", "Fit of a directional map or cascade: tight (the view slice clipped to the "
+           "scene) or sphere (the slice's bounding sphere, Valient 2008: a size that does not change as the camera "
+           "turns; with --snap-texels the texel grid stays put).", choices=CASCADE_FITS),
+    Option("light_rotation", str, "fixed", "Roll of a directional light's map about the light direction: fixed "
+           "(independent of the camera) or view (map +y along the view direction: tighter, turns with the camera).",
+           choices=LIGHT_ROTATIONS),
+    Option("blend_width", float, 0.0, "Cascade blend band: fraction of each cascade's depth range before its far "
+           "split where the next cascade blends in (0: hard seams).", unit="fraction of a cascade's depth range",
+           low=0.0, high=0.5),
+    Option("blend_mode", str, "dither", "How a blend band mixes two cascades: dither (4x4 ordered dither picks one "
+           "per pixel) or linear (both looked up, weighted by depth).", choices=BLEND_MODES),
+)
 
 
 def _cube(light, view, bounds, config) -> MapSet:
@@ -145,13 +191,16 @@ def register(method: MapMethod) -> MapMethod:
     return method
 
 
-register(MapMethod("uniform", {"spot": _uniform_spot, "directional": _uniform_directional}, ("snap_texels", "resolution"),
-                   needs="one uniform map needs a spot or directional light"))
+register(MapMethod("uniform", {"spot": _uniform_spot, "directional": _uniform_directional, "projector": _uniform_projector},
+                   ("snap_texels", "resolution", "cascade_fit", "light_rotation"),
+                   needs="one uniform map needs a spot, directional or projector light"))
 register(MapMethod("lispsm", {kind: _lispsm for kind in LISPSM_BY_KIND}, ("lispsm_n",),
                    needs="LiSPSM needs a directional or spot light"))
-register(MapMethod("pssm", {"directional": _pssm}, ("cascades", "split_lambda", "snap_texels", "resolution"),
-                   needs="cascades need a directional light"))
-register(MapMethod("lispsm-pssm", {"directional": _lispsm_pssm}, ("cascades", "split_lambda", "lispsm_n"),
+register(MapMethod("pssm", {"directional": _pssm}, ("cascades", "split_lambda", "snap_texels", "resolution",
+                                                      "cascade_fit", "light_rotation", "blend_width", "blend_mode"),
+                   needs="cascades need a directional light", own_options=CASCADE_OPTIONS))
+register(MapMethod("lispsm-pssm", {"directional": _lispsm_pssm}, ("cascades", "split_lambda", "lispsm_n",
+                                                                  "blend_width", "blend_mode"),
                    needs="cascades need a directional light"))
 register(MapMethod("cube", {"point": _cube}, needs="a cube map is for point lights", sole=True))
 

@@ -1,9 +1,10 @@
 #version 450 core
 // Resolve pass in the camera's view: per pixel, light state and shadow-map visibility.
 // Variants (injected #defines, never copies of this file):
-// - the light kind's: LIGHT_SPOT | LIGHT_DIRECTIONAL | LIGHT_POINT (shadowcheck/lights/*.py `define`);
+// - the light kind's: LIGHT_SPOT | LIGHT_DIRECTIONAL | LIGHT_POINT | LIGHT_PROJECTOR (shadowcheck/lights/*.py `define`);
 // - the maps': MAP_COUNT (1, 6 cube faces in a 3 x 2 atlas, or 1..8 cascades), CASCADES
-//   (directional: the map is picked by the receiver's view-axis depth against u_splits);
+//   (directional: the map is picked by the receiver's view-axis depth against u_splits),
+//   CASCADE_BLEND (blend bands between cascades: dithered, or two passes mixed linearly);
 // - the technique's (shadowcheck/raster/techniques/*.py `defines`): FILTER_PCF with PCF_SIZE,
 //   RECEIVER_PLANE (per-tap reference depth on the receiver's plane); none: one hard compare;
 //   the soft ones (FILTER_PCF_LIGHT, FILTER_PCSS, FILTER_VSM, FILTER_EVSM, FILTER_MSM) with
@@ -23,6 +24,10 @@ uniform vec2 u_atlas;             // atlas size in texels
 uniform vec3 u_light_pos;
 uniform vec3 u_light_dir;         // direction the light travels (spot axis, directional)
 uniform float u_cos_cutoff;
+#ifdef LIGHT_PROJECTOR
+uniform mat3 u_light_local;       // scene frame -> the projector's local frame (to_world's inverse; +z the axis)
+uniform vec2 u_frustum_tan;       // tangents of its half-angles along local x, y (lights/projector.py)
+#endif
 uniform float u_bias_world;       // scene units along the light ray
 uniform float u_bias_normal;      // texels at the receiver, times sin(angle(n, l))
 #ifdef CASCADES
@@ -30,6 +35,16 @@ uniform float u_splits[MAP_COUNT + 1];  // view-axis depths: cascade i serves [s
 uniform vec3 u_eye;
 uniform vec3 u_forward;               // unit view axis: depth = dot(p - eye, forward)
 #endif
+#ifdef CASCADE_BLEND
+// Blend bands (shadowmaps.cascades.blend_weight): the last u_blend of cascade k's depth range
+// before its far split also belongs to cascade k + 1, which serves a pixel there when the
+// band's weight t exceeds the threshold: u_blend_fixed when >= 0 (the linear mode's two passes),
+// else the pixel's 4 x 4 ordered-dither value (twin: cascades.dither_threshold).
+uniform float u_blend;
+uniform float u_blend_fixed;
+const float BAYER4[16] = float[16](0.0, 8.0, 2.0, 10.0, 12.0, 4.0, 14.0, 6.0, 3.0, 11.0, 1.0, 9.0, 15.0, 7.0, 13.0, 5.0);
+#endif
+ivec2 g_px;  // this fragment's pixel (set first thing in main)
 
 layout(location = 0) out vec4 o_main;  // visibility, texel.x, texel.y, occluder depth
 layout(location = 1) out ivec4 o_ids;  // state, occluder shape + 1, map index + 1, 0
@@ -44,6 +59,14 @@ int map_of(vec3 p) {
     for (int i = 1; i < MAP_COUNT; ++i) {
         if (z >= u_splits[i]) k = i;
     }
+#ifdef CASCADE_BLEND
+    if (k + 1 < MAP_COUNT) {
+        float width = u_blend * (u_splits[k + 1] - u_splits[k]);
+        float t = clamp((z - (u_splits[k + 1] - width)) / width, 0.0, 1.0);
+        float th = u_blend_fixed >= 0.0 ? u_blend_fixed : (BAYER4[(g_px.y & 3) * 4 + (g_px.x & 3)] + 0.5) / 16.0;
+        if (t > th) k += 1;
+    }
+#endif
     return k;
 #else
     return 0;
@@ -65,6 +88,7 @@ vec3 light_dir_at(vec3 p) {
 
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
+    g_px = px;
     vec4 pos = texelFetch(u_position, px, 0);
     o_main = vec4(0.0);
     o_ids = ivec4(BACKGROUND, 0, 0, 0);
@@ -77,6 +101,11 @@ void main() {
     if (cos_nl <= 0.0) { o_ids.x = FACING_AWAY; return; }
 #ifdef LIGHT_SPOT
     if (dot(d, u_light_dir) < u_cos_cutoff) { o_ids.x = OUTSIDE; return; }
+#endif
+#ifdef LIGHT_PROJECTOR
+    // the closed pyramid (twin: lights.projector.in_frustum)
+    vec3 lp = u_light_local * d;
+    if (!(lp.z > 0.0 && abs(lp.x) <= u_frustum_tan.x * lp.z && abs(lp.y) <= u_frustum_tan.y * lp.z)) { o_ids.x = OUTSIDE; return; }
 #endif
     int k = map_of(p);
 #ifdef LIGHT_DIRECTIONAL
