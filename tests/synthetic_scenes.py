@@ -53,6 +53,11 @@ SPOT = Light(0, "spot", "spot", position=SPOT_POS, direction=-SPOT_POS / np.lina
 SUN_DIR = np.array([-0.6, -1.0, 0.5]) / np.linalg.norm([-0.6, -1.0, 0.5])
 SUN = Light(1, "sun", "directional", direction=SUN_DIR)
 POINT = Light(2, "bulb", "point", position=np.array([1.2, 2.0, 0.8]))
+#: a projector above the box, 16:9, its frustum's edges on the plane (lights/projector.py)
+PROJECTOR_POS = np.array([1.5, 4.0, 1.0])
+PROJECTOR = Light(3, "slide", "projector", position=PROJECTOR_POS, direction=-PROJECTOR_POS / np.linalg.norm(PROJECTOR_POS),
+                  to_world=camera.mitsuba_look_at(PROJECTOR_POS, [0.0, 0.0, 0.0], [0.0, 0.0, -1.0]),
+                  frustum_tan=(0.6, 0.3375))
 
 
 def box_scene(view):

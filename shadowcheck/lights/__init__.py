@@ -14,6 +14,7 @@ order the loader lists supported emitters.
 | `spot.py`        | spot          | one perspective map (`uniform`)|
 | `directional.py` | directional   | one orthographic fit (`uniform`)|
 | `area.py`        | area          | none itself: its hard proxy's (`AreaLight.proxy`) |
+| `projector.py`   | projector     | one rectangular perspective map (`uniform`) |
 
 A new kind: one module with a `LightKind` subclass, one line below.
 """
@@ -24,11 +25,12 @@ from shadowcheck.lights.area import AREA
 from shadowcheck.lights.base import LightKind
 from shadowcheck.lights.directional import DIRECTIONAL
 from shadowcheck.lights.point import POINT
+from shadowcheck.lights.projector import PROJECTOR
 from shadowcheck.lights.spot import SPOT
 from shadowcheck.model.scene import Light
 
 #: Every light kind by name.
-LIGHT_KINDS: dict[str, LightKind] = {k.name: k for k in (POINT, SPOT, DIRECTIONAL, AREA)}
+LIGHT_KINDS: dict[str, LightKind] = {k.name: k for k in (POINT, SPOT, DIRECTIONAL, AREA, PROJECTOR)}
 
 
 def light_kind(light: Light | str) -> LightKind:

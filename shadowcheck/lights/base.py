@@ -71,6 +71,11 @@ class LightKind:
         position = np.zeros(3) if light.position is None else np.asarray(light.position, np.float64)
         return position, maps.spaces[0].direction, float(np.cos(np.radians(light.cutoff_deg)))
 
+    def resolve_uniforms(self, light: Light, maps: MapSet) -> dict:
+        """The kind's own uniforms of its resolve variant, by name: floats, tuples, or
+        float64 matrices (sent column-major as GLSL expects). Default: none."""
+        return {}
+
     def travel_directions(self, light: Light, maps: MapSet, points: np.ndarray) -> np.ndarray:
         """Unit directions the light travels at (N, 3) points, as the resolve shader's
         `light_dir_at` computes them from `resolve_frame` (float64 twin)."""

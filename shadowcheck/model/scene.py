@@ -365,7 +365,7 @@ class Light:
     """One emitter that casts shadows.
 
     kind: the name of its light kind (`shadowcheck.lights.LIGHT_KINDS`: 'point',
-    'spot', 'directional', 'area'), which answers what every stage asks of it.
+    'spot', 'directional', 'area', 'projector'), which answers what every stage asks of it.
     position: (3,) float64 (point, spot; area: the emitter's centroid). direction:
     (3,) float64 unit vector the light travels along (spot axis, directional; area:
     the emitter's unit normal when it is planar, else None). to_world: the emitter's
@@ -373,6 +373,10 @@ class Light:
     emitter: the emitting triangles of an area light (kind 'area'), and of the hard
     light that approximates one (`shadowcheck.lights.area.AreaLight.proxy`); None for
     the other lights.
+    frustum_tan: a projector's (kind 'projector') frustum, as the tangents (tx, ty) of
+    its half-angles along its local x and y axes: it reaches the local points with
+    z > 0, |x| <= tx z, |y| <= ty z (local = `to_world`'s inverse, Mitsuba's camera
+    frame: +z the axis; tx / ty = the irradiance texture's width / height).
     """
 
     index: int
@@ -384,6 +388,7 @@ class Light:
     cutoff_deg: float = 0.0
     beam_width_deg: float = 0.0
     emitter: AreaEmitter | None = None
+    frustum_tan: tuple[float, float] = (0.0, 0.0)
 
 
 def area_light(index: int, name: str, emitter: AreaEmitter) -> Light:

@@ -75,8 +75,9 @@ SCENES = {
     "shape_curve": (scene_xml(shapes='<shape type="bsplinecurve"><string name="filename" value="c.txt"/></shape>'),
                     {"c.txt": b"0 0 0 1\n"}, ["shape_curve.xml", "unsupported type 'bsplinecurve'", "supported: ply, obj"]),
     "shape_instance": (scene_xml(shapes=GROUND + '<shape type="instance"/>'), {}, ["shape_instance.xml", "'instance'", "supported:"]),
-    "emitter_projector": (scene_xml(emitter='<emitter type="projector"/>'), {},
-                          ["emitter_projector.xml", "unsupported type 'projector'", "supported: point, spot, directional"]),
+    "emitter_directionalarea": (scene_xml(emitter='<emitter type="directionalarea"/>'), {},
+                                ["emitter_directionalarea.xml", "unsupported type 'directionalarea'",
+                                 "supported: point, spot, directional"]),
     "emitter_area_zero": (scene_xml(emitter="", shapes=GROUND + '<shape type="disk" id="dot"><transform name="to_world">'
                                     '<scale value="0"/></transform><emitter type="area"/></shape>'),
                           {}, ["emitter_area_zero.xml", "area emitter of shape 2 ('dot')", "zero area"]),

@@ -15,9 +15,9 @@ from shadowcheck.raster.gbuffer import RasterScene
 from shadowcheck.raster.glsl import shader_source
 from shadowcheck.raster.techniques import TECHNIQUES
 from shadowcheck.shadowmaps.methods import map_set, methods_for
-from synthetic_scenes import POINT, SPOT, SUN, box_scene, perspective_view
+from synthetic_scenes import POINT, PROJECTOR, SPOT, SUN, box_scene, perspective_view
 
-LIGHTS = {"point": POINT, "spot": SPOT, "directional": SUN}
+LIGHTS = {"point": POINT, "spot": SPOT, "directional": SUN, "projector": PROJECTOR}
 
 
 def configs(name):

@@ -32,6 +32,9 @@ SPOT_POS = np.array([2.5, 3.0, 1.0])
 SPOT = Light(0, "spot", "spot", position=SPOT_POS, direction=-SPOT_POS / np.linalg.norm(SPOT_POS), cutoff_deg=40.0)
 SUN = Light(1, "sun", "directional", direction=np.array([-0.6, -1.0, 0.5]) / np.linalg.norm([-0.6, -1.0, 0.5]))
 POINT = Light(2, "bulb", "point", position=np.array([1.2, 2.0, 0.8]))
+PROJECTOR_POS = np.array([1.5, 4.0, 1.0])
+PROJECTOR = Light(3, "slide", "projector", position=PROJECTOR_POS, direction=-PROJECTOR_POS / np.linalg.norm(PROJECTOR_POS),
+                  to_world=mitsuba_look_at(PROJECTOR_POS, [0.0, 0.0, 0.0], [0.0, 0.0, -1.0]), frustum_tan=(0.6, 0.3375))
 SELECTABLE = ("uniform", "lispsm", "pssm", "lispsm-pssm")
 #: which methods apply to which light kind (design.md: a point light always uses a cube)
 APPLICABLE = {
@@ -39,8 +42,9 @@ APPLICABLE = {
     "spot": ("uniform", "lispsm"),
     "directional": ("uniform", "lispsm", "pssm", "lispsm-pssm"),
     "area": (),  # drawn as its hard proxy (lights/area.py): no maps of its own
+    "projector": ("uniform",),
 }
-LIGHTS = {"point": POINT, "spot": SPOT, "directional": SUN}
+LIGHTS = {"point": POINT, "spot": SPOT, "directional": SUN, "projector": PROJECTOR}
 
 
 # --- map methods -------------------------------------------------------------------------
@@ -108,7 +112,8 @@ def test_light_kind_of_each_light_and_its_shader_variant():
     for kind, light in LIGHTS.items():
         assert light_kind(light) is LIGHT_KINDS[kind] is light_kind(kind)
     assert {k: v.define for k, v in LIGHT_KINDS.items()} == {
-        "point": "LIGHT_POINT", "spot": "LIGHT_SPOT", "directional": "LIGHT_DIRECTIONAL", "area": ""}
+        "point": "LIGHT_POINT", "spot": "LIGHT_SPOT", "directional": "LIGHT_DIRECTIONAL", "area": "",
+        "projector": "LIGHT_PROJECTOR"}
     with pytest.raises(ValueError, match="unknown light kind 'disc'"):
         light_kind("disc")
 
@@ -162,7 +167,10 @@ def test_resolve_frame_and_its_numpy_twin():
             np.testing.assert_array_equal(pos, light.position)
             v = p - light.position
             np.testing.assert_array_equal(travel, v / np.linalg.norm(v, axis=-1, keepdims=True))
-        assert cos_cutoff == np.cos(np.radians(light.cutoff_deg))
+        if kind == "projector":  # the cone that holds its pyramid (the resolve variant tests the pyramid itself)
+            assert cos_cutoff == pytest.approx(1.0 / np.linalg.norm([*light.frustum_tan, 1.0]), rel=1e-15)
+        else:
+            assert cos_cutoff == np.cos(np.radians(light.cutoff_deg))
 
 
 # --- techniques ----------------------------------------------------------------------------

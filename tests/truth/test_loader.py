@@ -330,8 +330,8 @@ def test_unsupported_sensor(tmp_path, sensor):
 
 
 def test_unsupported_emitter(tmp_path):
-    msg = _error(tmp_path, '<shape type="sphere"/><emitter type="projector"/>')
-    assert "'projector'" in msg and "supported: point, spot, directional" in msg
+    msg = _error(tmp_path, '<shape type="sphere"/><emitter type="directionalarea"/>')
+    assert "'directionalarea'" in msg and "supported: point, spot, directional" in msg
 
 
 def test_crop_window_rejected(tmp_path):
