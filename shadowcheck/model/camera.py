@@ -42,9 +42,12 @@ def primary_rays(view: View, rows=None) -> tuple[np.ndarray, np.ndarray, np.ndar
     rows: only these image rows (an index array; (len(rows), W, ...) outputs,
     the same values as those rows of the whole image).
     """
-    sx, sy = film_samples(view.width, view.height)
-    if rows is not None:
-        sx, sy = sx[rows], sy[rows]
+    if rows is None:
+        sx, sy = film_samples(view.width, view.height)
+    else:  # only those rows' samples (the same values; no (H, W) grid for a few rows)
+        sx = (np.arange(view.width, dtype=np.float64) + 0.5) / view.width
+        sy = (np.asarray(rows, dtype=np.float64) + 0.5) / view.height
+        sx, sy = np.meshgrid(sx, sy)
     m = view.to_world
     m3 = m[:3, :3]
     if view.kind == "perspective":

@@ -7,12 +7,14 @@ float64 with the very operations of `camera.primary_rays` (and of numpy's
 matmul there, which on BLAS builds with FMA is fma(1, m2, fma(ly, m1, lx m0)):
 a probe of a few rows against `camera.primary_rays(view, rows)` picks the form
 that is bit-identical, or uploads numpy's rays when none is), rounded once to
-float32 as `TruthScene._rays` does; one coherent trace; the depth-spike leak
-test of `_spikes` (float64 comparison with the same padding); the few suspects
-(hundreds) re-traced by `TruthScene._repair_leaks` itself in numpy (float64
-rays) and scattered back; then hit points from float64 barycentrics, the
-viewer-facing float64 face normals, the eye distance and the shape ids in one
-kernel. Only the G-buffer is read back. View constants are opaque, so one
+float32 as `TruthScene._rays` does; one coherent trace, and in the same kernel
+hit points from float64 barycentrics, the viewer-facing float64 face normals, the
+eye distance and the shape ids; then the depth-spike leak test of `_spikes`
+(float64 comparison with the same padding); the few suspects (hundreds) re-traced
+by `TruthScene._repair_leaks` itself in numpy (float64 rays) and their records
+re-made by the same kernel code. Only the G-buffer (and the ray parameter, for the
+spike test) is read back, chunk by chunk (`CHUNK_PIXELS`: the working set does not
+grow with the film). View constants are opaque, so one
 compiled kernel serves every view. tests/truth/test_truth_fastpaths.py compares the
 result with the reference array for array (bit-identical on the test scenes).
 Perspective views only; `gbuffer` uses the reference for the others.
@@ -120,8 +122,44 @@ def _pick_ray_form(ts, view, consts=None):
     return None
 
 
+# Pixels per chunk (a power of two): bounds the Dr.Jit working set (~110 bytes per pixel in
+# flight: float32 rays, hits, the G-buffer before its copy into numpy).
+CHUNK_PIXELS = 1 << 20
+
+
+def _hit_records(mi, buf, consts, d, t, prim, b1, b2):
+    """The G-buffer of hits (float32 t, Int32 prim (-1: none), float32 barycentrics) of
+    rays with float64 directions d: positions from float64 barycentrics on the float32
+    triangle, the face normal turned to the viewer, the eye distance, the shape id."""
+    import drjit as dr
+
+    F64, F32, U32, I32 = mi.Float64, mi.Float, mi.UInt32, mi.Int32
+    hit = prim >= 0
+    pidx = U32(dr.select(hit, prim, 0))
+    c1, c2 = F64(b1), F64(b2)
+    v = [[F64(dr.gather(F32, buf["tri"], pidx * 9 + (3 * k + c), hit)) for c in range(3)] for k in range(3)]
+    pos = [(1.0 - c1 - c2) * v[0][c] + c1 * v[1][c] + c2 * v[2][c] for c in range(3)]
+    nrm = [dr.gather(F64, buf["nrm"], pidx * 3 + c, hit) for c in range(3)]
+    flip = (nrm[0] * d[0] + nrm[1] * d[1] + nrm[2] * d[2]) > 0.0
+    nrm = [dr.select(hit, F32(dr.select(flip, -x, x)), 0.0) for x in nrm]
+    rel = [pos[c] - dr.gather(F64, consts, U32(4 * c + 3)) for c in range(3)]  # view.eye = to_world[:3, 3]
+    depth = dr.select(hit, F32(dr.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])), dr.inf)
+    pos = [dr.select(hit, F32(x), dr.nan) for x in pos]
+    sid = dr.select(hit, dr.gather(I32, buf["ids"], pidx, hit), -1)
+    # interleaved xyz in the kernel (dr.ravel): one plain copy each into (H, W, 3)
+    return depth, dr.ravel(mi.Vector3f(*pos)), dr.ravel(mi.Vector3f(*nrm)), sid
+
+
 def gbuffer(ts, view) -> GBuffer:
-    """`TruthScene.gbuffer` in Dr.Jit kernels (perspective views)."""
+    """`TruthScene.gbuffer` in Dr.Jit kernels (perspective views), in chunks of pixels.
+
+    Chunks are ranges of flat pixel indices that start at multiples of CHUNK_PIXELS (a
+    power of two), so Embree meets the very ray packets of one whole-image trace (exact
+    ties, as between coplanar triangles, are decided by the packet: other packets could
+    pick the other triangle). Per chunk one kernel makes the rays, traces them and turns
+    the raw hits into the G-buffer; once the next chunk's depths are known, a second
+    finds the chunk's depth spikes (`trace._spikes`); their few rays are repaired by
+    `TruthScene._repair_leaks` and their records re-made by the same kernel code."""
     import drjit as dr
 
     mi = ts.mitsuba
@@ -131,79 +169,99 @@ def gbuffer(ts, view) -> GBuffer:
     buf = _buffers(ts)
     consts = _view_constants(ts, view)
     form = _pick_ray_form(ts, view, consts)
-    if form is None:
-        origins, dirs, t_min, t_max = camera.primary_rays(view)
-        o64 = (origins + dirs * t_min[..., None]).reshape(-1, 3)
-        d64 = dirs.reshape(-1, 3)
-        o = [F64(np.ascontiguousarray(o64[:, c])) for c in range(3)]
-        d = [F64(np.ascontiguousarray(d64[:, c])) for c in range(3)]
-        maxt = F64((t_max - t_min).reshape(-1))
-        del origins, dirs, t_min, t_max, o64, d64
-        dr.eval(o, d, maxt)
+    depth_out = np.empty(n, np.float32)
+    pos_out = np.empty((n, 3), np.float32)
+    nrm_out = np.empty((n, 3), np.float32)
+    sid_out = np.empty(n, np.int32)
+    t_img = np.empty(n, np.float32)  # ray parameters, for the spike test's neighbours
+    # a power of two, and more than the two rows the spike test reads around a pixel
+    chunk = 1 << (max(int(CHUNK_PIXELS), 2 * (w + 1)) - 1).bit_length()
 
-        def rays_of(sel):  # float64 rays of the pixels sel (UInt32), for the leak repair and the normals' flip
-            return ([dr.gather(F64, c, sel) for c in o], [dr.gather(F64, c, sel) for c in d], dr.gather(F64, maxt, sel))
-    else:
-        def rays_of(sel):  # recomputed (the same operations, so the same values) instead of stored
-            return _perspective_rays(ts, view, sel, form, consts)
+    def trace(a, b):
+        if form is None:  # numpy's rays of the rows that hold [a, b), uploaded
+            ra, rb = a // w, -(-b // w)
+            origins, dirs, t_min, t_max = camera.primary_rays(view, np.arange(ra, rb))
+            cut = slice(a - ra * w, b - ra * w)
+            o64 = (origins + dirs * t_min[..., None]).reshape(-1, 3)[cut]
+            d64 = dirs.reshape(-1, 3)[cut]
+            o_all = [F64(np.ascontiguousarray(o64[:, c])) for c in range(3)]
+            d_all = [F64(np.ascontiguousarray(d64[:, c])) for c in range(3)]
+            m_all = F64(np.ascontiguousarray((t_max - t_min).reshape(-1)[cut]))
+            del origins, dirs, t_min, t_max, o64, d64
+            dr.eval(o_all, d_all, m_all)
 
-        o, d, maxt = rays_of(dr.arange(U32, n))
-    ray = mi.Ray3f(mi.Point3f(*(F32(c) for c in o)), mi.Vector3f(*(F32(c) for c in d)))
-    ray.maxt = F32(maxt)
-    pi = ts.mi_scene.ray_intersect_preliminary(ray, coherent=mi.Bool(True))
-    valid = dr.isfinite(pi.t)
-    t = dr.select(valid, F32(pi.t), dr.inf)
-    prim = dr.select(valid, I32(pi.prim_index), -1)
-    b1 = dr.select(valid, F32(pi.prim_uv.x), 0.0)
-    b2 = dr.select(valid, F32(pi.prim_uv.y), 0.0)
-    dr.eval(t, prim, b1, b2)
-    del pi, ray
-    # _spikes: t > max(a, b) * (1 + ratio) in float64 for an opposite pair, inf outside the image
-    idx = dr.arange(I32, n)
-    ii, jj = idx % w, idx // w
-    t64 = F64(t)
+            def rays_of(sel):  # sel: UInt32 indices into [a, b)
+                return ([dr.gather(F64, c, sel) for c in o_all], [dr.gather(F64, c, sel) for c in d_all],
+                        dr.gather(F64, m_all, sel))
+        else:
+            base = dr.opaque(U32, a)  # opaque: one compiled kernel for every chunk
 
-    def nb(di, dj):
-        ni, nj = ii + di, jj + dj
-        inside = (ni >= 0) & (ni < w) & (nj >= 0) & (nj < h)
-        v = F64(dr.gather(F32, t, U32(dr.select(inside, nj * w + ni, 0)), inside))
-        return dr.select(inside, v, dr.inf)
+            def rays_of(sel):  # recomputed (the same operations, so the same values)
+                return _perspective_rays(ts, view, sel + base, form, consts)
 
-    suspect = mi.Bool(False)
-    for dy, dx in ((-1, 0), (0, -1), (-1, -1), (-1, 1)):  # trace._OPPOSITE
-        suspect |= t64 > dr.maximum(nb(dx, dy), nb(-dx, -dy)) * (1.0 + LEAK_DEPTH_JUMP)
-    sidx = dr.compress(suspect)
-    count = dr.width(sidx)
-    if count:
-        so, sd, sm = rays_of(U32(sidx))
-        g = [*so, *sd, sm] + [dr.gather(type(c), c, sidx) for c in (t, prim, b1, b2)]
+        o, d, maxt = rays_of(dr.arange(U32, b - a))
+        ray = mi.Ray3f(mi.Point3f(*(F32(c) for c in o)), mi.Vector3f(*(F32(c) for c in d)))
+        ray.maxt = F32(maxt)
+        pi = ts.mi_scene.ray_intersect_preliminary(ray, coherent=mi.Bool(True))
+        valid = dr.isfinite(pi.t)
+        t = dr.select(valid, F32(pi.t), dr.inf)
+        prim = dr.select(valid, I32(pi.prim_index), -1)
+        b1 = dr.select(valid, F32(pi.prim_uv.x), 0.0)
+        b2 = dr.select(valid, F32(pi.prim_uv.y), 0.0)
+        rec = _hit_records(mi, buf, consts, d, t, prim, b1, b2)
+        dr.eval(t, prim, b1, b2, *rec)
+        del pi, ray, o, d, maxt
+        t_img[a:b] = t.numpy()
+        depth_out[a:b], sid_out[a:b] = rec[0].numpy(), rec[3].numpy()
+        pos_out[a:b] = rec[1].numpy().reshape(-1, 3)
+        nrm_out[a:b] = rec[2].numpy().reshape(-1, 3)
+        return a, b, rays_of, (t, prim, b1, b2)
+
+    def repair(a, b, rays_of, raw):
+        # _spikes on [a, b): t > max(p, q) * (1 + ratio) in float64 for an opposite
+        # pair (p, q) of neighbours, inf outside the image
+        lo, hi = max(0, a - w - 1), min(n, b + w + 1)
+        win = F32(t_img[lo:hi])
+        a_d, lo_d = dr.opaque(I32, a), dr.opaque(I32, lo)
+        idx = dr.arange(I32, b - a) + a_d
+        ii, jj = idx % w, idx // w
+        t64 = F64(dr.gather(F32, win, U32(idx - lo_d)))
+
+        def nb(di, dj):
+            ni, nj = ii + di, jj + dj
+            inside = (ni >= 0) & (ni < w) & (nj >= 0) & (nj < h)
+            v = F64(dr.gather(F32, win, U32(dr.select(inside, nj * w + ni - lo_d, 0)), inside))
+            return dr.select(inside, v, dr.inf)
+
+        suspect = mi.Bool(False)
+        for dy, dx in ((-1, 0), (0, -1), (-1, -1), (-1, 1)):  # trace._OPPOSITE
+            suspect |= t64 > dr.maximum(nb(dx, dy), nb(-dx, -dy)) * (1.0 + LEAK_DEPTH_JUMP)
+        sidx = U32(dr.compress(suspect))  # indices into [a, b)
+        count = dr.width(sidx)
+        if not count:
+            return
+        so, sd, sm = rays_of(sidx)
+        g = [*so, *sd, sm] + [dr.gather(type(c), c, sidx) for c in raw]
         dr.eval(*g)
         g = [np.array(x) for x in g]
         hits = RayHits(g[7], g[8].astype(np.int64), np.stack(g[9:11], -1).astype(np.float32))
         fixed = ts._repair_leaks(np.stack(g[0:3], -1), np.stack(g[3:6], -1), g[6], hits, np.ones(count, bool))
-        dr.scatter(t, F32(fixed.t.astype(np.float32)), sidx)
-        dr.scatter(prim, I32(fixed.prim.astype(np.int32)), sidx)
-        dr.scatter(b1, F32(fixed.uv[:, 0].astype(np.float32)), sidx)
-        dr.scatter(b2, F32(fixed.uv[:, 1].astype(np.float32)), sidx)
-    hit = prim >= 0
-    pidx = U32(dr.select(hit, prim, 0))
-    c1, c2 = F64(b1), F64(b2)
-    v = [[F64(dr.gather(F32, buf["tri"], pidx * 9 + (3 * k + c), hit)) for c in range(3)] for k in range(3)]
-    pos = [(1.0 - c1 - c2) * v[0][c] + c1 * v[1][c] + c2 * v[2][c] for c in range(3)]
-    nrm = [dr.gather(F64, buf["nrm"], pidx * 3 + c, hit) for c in range(3)]
-    d = rays_of(dr.arange(U32, n))[1]
-    flip = (nrm[0] * d[0] + nrm[1] * d[1] + nrm[2] * d[2]) > 0.0
-    nrm = [dr.select(hit, F32(dr.select(flip, -x, x)), 0.0) for x in nrm]
-    rel = [pos[c] - dr.gather(F64, consts, U32(4 * c + 3)) for c in range(3)]  # view.eye = to_world[:3, 3]
-    depth = dr.select(hit, F32(dr.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])), dr.inf)
-    pos = [dr.select(hit, F32(x), dr.nan) for x in pos]
-    sid = dr.select(hit, dr.gather(I32, buf["ids"], pidx, hit), -1)
-    # positions and normals interleaved in the kernel: one copy each into (H, W, 3)
-    pos3, nrm3 = dr.empty(F32, 3 * n), dr.empty(F32, 3 * n)
-    at = dr.arange(U32, n) * 3
-    for c in range(3):
-        dr.scatter(pos3, pos[c], at + c)
-        dr.scatter(nrm3, nrm[c], at + c)
-    dr.eval(depth, pos3, nrm3, sid)
-    return GBuffer(depth=np.array(depth).reshape(h, w), position=np.array(pos3).reshape(h, w, 3),
-                   normal=np.array(nrm3).reshape(h, w, 3), shape_id=np.array(sid).reshape(h, w))
+        fix = _hit_records(mi, buf, consts, sd, F32(fixed.t.astype(np.float32)), I32(fixed.prim.astype(np.int32)),
+                           F32(fixed.uv[:, 0].astype(np.float32)), F32(fixed.uv[:, 1].astype(np.float32)))
+        dr.eval(*fix)
+        at = a + sidx.numpy().astype(np.int64)
+        depth_out[at], sid_out[at] = fix[0].numpy(), fix[3].numpy()
+        pos_out[at] = fix[1].numpy().reshape(-1, 3)
+        nrm_out[at] = fix[2].numpy().reshape(-1, 3)
+
+    pending = None  # the chunk traced last: its spike test waits for the next chunk's depths
+    for a in range(0, n, chunk):
+        done = trace(a, min(n, a + chunk))
+        if pending is not None:
+            repair(*pending)
+        pending = done
+    if pending is not None:
+        repair(*pending)
+    del pending
+    return GBuffer(depth=depth_out.reshape(h, w), position=pos_out.reshape(h, w, 3),
+                   normal=nrm_out.reshape(h, w, 3), shape_id=sid_out.reshape(h, w))

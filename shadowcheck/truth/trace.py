@@ -139,6 +139,10 @@ class TruthScene:
         self.epsilon = float(offset_rel) * self.scale
         self._mesh = None
         self._mi_scene = self._build()
+        from shadowcheck.truth.cutout import truth_cutouts
+
+        #: the cut-out surfaces (truth/cutout.py); None when there are none: every query is then the opaque one
+        self.cutouts = truth_cutouts(scene)
 
     # -- lifetime
 
@@ -195,12 +199,15 @@ class TruthScene:
         ray.maxt = mi.Float(np.ascontiguousarray(m))
         return ray
 
-    def intersect(self, origins, directions, maxt, *, coherent: bool = False) -> RayHits:
+    def intersect(self, origins, directions, maxt, *, coherent: bool = False, opaque: bool = False) -> RayHits:
         """Closest hits of rays (origins (N, 3), directions (N, 3), maxt (N,) or scalar).
 
         Rays start exactly at their origins (no offset is added here) and hits
-        with t in (0, maxt) count.
+        with t in (0, maxt) count. Rays pass the holes of cut-out surfaces
+        (truth/cutout.py) unless `opaque` (that loop's own queries).
         """
+        if self.cutouts is not None and not opaque:
+            return self.cutouts.intersect(self, origins, directions, maxt, coherent=coherent)
         import drjit as dr
 
         mi = self._mi
@@ -231,6 +238,8 @@ class TruthScene:
     def occluded(self, origins, directions, maxt) -> np.ndarray:
         """(N,) bool: does each ray hit anything with t in (0, maxt)? (any-hit, faster
         than `intersect`; for AO and other visibility queries)."""
+        if self.cutouts is not None:  # holes: answered by the closest-hit loop through them
+            return self.intersect(origins, directions, maxt).hit
         import drjit as dr
 
         o = np.asarray(origins).reshape(-1, 3)
@@ -397,7 +406,8 @@ class TruthScene:
 
         Perspective views run in Dr.Jit kernels (`shadowcheck.truth.fast.gbuffer`,
         the same answer as `_gbuffer_numpy`, the reference, which serves the rest)."""
-        if view.kind == "perspective" and len(self.triangles) and 0 < view.width * view.height <= MAX_WAVEFRONT:
+        if view.kind == "perspective" and len(self.triangles) and 0 < view.width * view.height <= MAX_WAVEFRONT \
+                and self.cutouts is None:  # the kernels trace opaque triangles only
             from shadowcheck.truth import fast
 
             return fast.gbuffer(self, view)
@@ -445,26 +455,29 @@ class TruthScene:
     def light(self, gbuffer: GBuffer, light: Light) -> LightTruth:
         """Per-pixel light states and occluder distances for one light (one shadow
         ray per pixel that faces the light and lies inside its cone). Hard lights
-        only: an area light's truth is `area_light`."""
+        only: an area light's truth is `area_light`.
+
+        Point, spot and directional lights run in Dr.Jit kernels over chunks of pixels
+        (`shadowcheck.truth.fast_light.light`: the same answer as `_light_numpy`, the
+        reference, which serves the other kinds)."""
         if light.kind == "area":
             raise ValueError(f"light {light.index} ({light.name}) is an area light: use TruthScene.area_light")
+        from shadowcheck.truth import fast_light
+
+        if len(self.triangles) and fast_light.applies(light) and self.cutouts is None:  # kernels: opaque only
+            return fast_light.light(self, gbuffer, light)
+        return self._light_numpy(gbuffer, light)
+
+    def _light_numpy(self, gbuffer: GBuffer, light: Light) -> LightTruth:
+        """The reference implementation of `light` (numpy float64 around `intersect`)."""
         shape = gbuffer.shape
         state = np.full(shape, BACKGROUND, np.uint8)
         occ = np.full(shape, np.inf, np.float32)
         cov = gbuffer.shape_id >= 0
         p = gbuffer.position[cov].astype(np.float64)
         n = gbuffer.normal[cov].astype(np.float64)
-        kind = light_kind(light)
-        to_light, _ = kind.to_light(light, p)
-        with np.errstate(invalid="ignore"):
-            facing = ~(np.einsum("ij,ij->i", n, to_light) > 0.0)  # n.l <= 0 (nan: the light sits on p)
-            outside = ~facing & kind.outside(light, to_light)
-        sub = np.where(facing, FACING_AWAY, np.where(outside, OUTSIDE, LIT)).astype(np.uint8)
-        trace = ~facing & ~outside
+        sub, trace, pt, o, d, maxt = self._shadow_rays_of(p, n, light)
         if trace.any():
-            pt = p[trace]
-            o = pt + (SHADOW_RAY_BASE_ULPS * _HALF_ULP * _absmax3(pt))[:, None] * n[trace]
-            d, maxt = kind.shadow_rays(light, o, to_light, trace, reach=2.0 * self.scale + 1.0, end_rel=SHADOW_RAY_END_REL)
             hits = self._shadow_hits(pt, o, d, maxt)
             # Leak repair on pixels whose lit/shadowed answer differs from a neighbour's.
             blocked_img = np.zeros(shape, bool)
@@ -472,26 +485,56 @@ class TruthScene:
             traced_img.reshape(-1)[np.flatnonzero(cov.reshape(-1))[trace]] = True  # a view: traced_img is contiguous
             blocked_img[traced_img] = hits.hit
             suspect_img = traced_img & _differs_from_a_neighbour(blocked_img, traced_img)
-            repaired = self._repair_leaks(o, d, maxt, hits, suspect_img[traced_img])
-            changed = (repaired.prim != hits.prim) & repaired.hit
-            keep = changed.copy()  # a mended hit is an occluder, never the receiver's plane
-            keep[changed] = ~self._through_receiver(pt[changed], repaired.prim[changed])
-            if changed.any():
-                t, prim, uv = hits.t.copy(), hits.prim.copy(), hits.uv.copy()
-                t[keep], prim[keep], uv[keep] = repaired.t[keep], repaired.prim[keep], repaired.uv[keep]
-                hits = RayHits(t, prim, uv)
+            hits = self._mend_shadow_hits(pt, o, d, maxt, hits, suspect_img[traced_img])
             blocked = hits.hit
-            dist = np.full(len(o), np.inf)
-            dist[blocked] = norm3(
-                o[blocked] + hits.t[blocked, None].astype(np.float64) * d[blocked] - pt[blocked]
-            )
             tsub = np.where(blocked, SHADOWED, LIT).astype(np.uint8)
             sub[trace] = tsub
             occ_sub = np.full(len(p), np.inf)
-            occ_sub[trace] = dist
+            occ_sub[trace] = _occluder_distances(pt, o, d, hits)
             occ[cov] = occ_sub.astype(np.float32)
         state[cov] = sub
         return LightTruth(state=state, occluder_distance=occ)
+
+    def _shadow_rays_of(self, p: np.ndarray, n: np.ndarray, light: Light):
+        """Per receiver (float64 positions p and normals n, (M, 3)): its state before
+        tracing (FACING_AWAY, OUTSIDE or LIT), which ones are traced, and the traced
+        ones' receivers pt, shadow-ray origins o, unit directions d and lengths maxt.
+        Row by row: a subset of receivers gets the same values as in the whole set."""
+        kind = light_kind(light)
+        to_light, _ = kind.to_light(light, p)
+        with np.errstate(invalid="ignore"):
+            facing = ~(np.einsum("ij,ij->i", n, to_light) > 0.0)  # n.l <= 0 (nan: the light sits on p)
+            outside = ~facing & kind.outside(light, to_light)
+        sub = np.where(facing, FACING_AWAY, np.where(outside, OUTSIDE, LIT)).astype(np.uint8)
+        trace = ~facing & ~outside
+        pt = p[trace]
+        o = pt + (SHADOW_RAY_BASE_ULPS * _HALF_ULP * _absmax3(pt))[:, None] * n[trace]
+        if trace.any():
+            d, maxt = kind.shadow_rays(light, o, to_light, trace, reach=2.0 * self.scale + 1.0, end_rel=SHADOW_RAY_END_REL)
+        else:
+            d, maxt = np.zeros((0, 3)), np.zeros(0)
+        return sub, trace, pt, o, d, maxt
+
+    def _mend_shadow_hits(self, pt, o, d, maxt, hits: RayHits, suspect: np.ndarray) -> RayHits:
+        """Leak repair of the shadow rays flagged `suspect` (`_repair_leaks`); a mended
+        hit is kept only when it is an occluder, never the receiver's plane."""
+        repaired = self._repair_leaks(o, d, maxt, hits, suspect)
+        changed = (repaired.prim != hits.prim) & repaired.hit
+        keep = changed.copy()
+        keep[changed] = ~self._through_receiver(pt[changed], repaired.prim[changed])
+        if changed.any():
+            t, prim, uv = hits.t.copy(), hits.prim.copy(), hits.uv.copy()
+            t[keep], prim[keep], uv[keep] = repaired.t[keep], repaired.prim[keep], repaired.uv[keep]
+            hits = RayHits(t, prim, uv)
+        return hits
+
+
+def _occluder_distances(pt, o, d, hits: RayHits) -> np.ndarray:
+    """(M,) float64 distance from each receiver to its shadow ray's occluder (inf: none)."""
+    blocked = hits.hit
+    dist = np.full(len(o), np.inf)
+    dist[blocked] = norm3(o[blocked] + hits.t[blocked, None].astype(np.float64) * d[blocked] - pt[blocked])
+    return dist
 
 
 def _absmax3(x: np.ndarray) -> np.ndarray:

@@ -114,3 +114,33 @@ def test_small_axis_helpers_are_numpys_reductions_bit_for_bit():
         np.testing.assert_array_equal(norm3(a), np.linalg.norm(a, axis=-1))
     image = x[: 400 * 500].reshape(400, 500, 3)  # images too (the metrics' light vectors)
     np.testing.assert_array_equal(norm3(image), np.linalg.norm(image, axis=-1))
+
+
+# --------------------------------------------------------------------------- every bundled scene
+ALL_SCENES = sorted(str(p.relative_to(SCENES)) for p in SCENES.rglob("*.xml"))
+
+
+@pytest.mark.parametrize("name", ALL_SCENES)
+def test_fast_passes_are_the_numpy_references_on_every_bundled_scene(name, monkeypatch):
+    """G-buffer (depth, positions, normals, shape ids) and every hard light's states and
+    occluder distances, the Dr.Jit passes against the numpy references, bit for bit:
+    once in one chunk, once in chunks smaller than a row pair (chunk seams inside the
+    spike test's and the neighbour test's windows)."""
+    from shadowcheck.truth import fast, fast_light
+
+    scene = load_scene(str(SCENES / name))
+    with TruthScene(scene) as ts:
+        view = scene.view(0).resized(96, 61)
+        ref = ts._gbuffer_numpy(view)
+        hard = [scene.light(j) for j in range(len(scene.lights)) if scene.light(j).kind != "area"]
+        refs = [ts._light_numpy(ref, li) for li in hard]
+        for gb_chunk, light_chunk in ((1 << 20, 1 << 20), (256, 333)):
+            monkeypatch.setattr(fast, "CHUNK_PIXELS", gb_chunk)
+            monkeypatch.setattr(fast_light, "CHUNK_PIXELS", light_chunk)
+            if view.kind == "perspective":
+                assert_same_gbuffer(ts.gbuffer(view), ref)
+            for li, lt in zip(hard, refs):
+                got = ts.light(ref, li)
+                np.testing.assert_array_equal(got.state, lt.state)
+                np.testing.assert_array_equal(got.occluder_distance, lt.occluder_distance)
+        assert ref.covered.any()
