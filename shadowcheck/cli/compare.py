@@ -34,8 +34,11 @@ from shadowcheck.report import render_run_page
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Write PNGs, result.json and a report page here.")
 @force_option
+@click.option("--path", "path_file", type=click.Path(dir_okay=False), default=None,
+              help="Camera path file (TOML: frames, [[keyframe]] origin/target/up/fov): score every frame and the "
+                   "flicker at fixed world points (docs/paths.md).")
 def compare(scene, sensor, width, height, no_cache, reference_dir, light_index, json_path, out_dir, force, light_model,
-            light_samples, light_seed, light_target_stderr, **kwargs):
+            light_samples, light_seed, light_target_stderr, path_file=None, **kwargs):
     """Compare a shadow-mapped raster of one view and light with the ray-traced truth
     (an area light: its soft truth and the soft metrics)."""
     config = config_from(kwargs)
@@ -48,6 +51,11 @@ def compare(scene, sensor, width, height, no_cache, reference_dir, light_index, 
     check_out_folder(out_dir, force=force)
     sc = load(scene)
     view, light = select(sc, sensor, light_index, width, height)
+    if path_file is not None:  # issue 19: a camera path (cli/compare_path.py)
+        from shadowcheck.cli.compare_path import compare_path
+
+        return compare_path(sc, view, light, config, path_file, sensor=sensor, reference_dir=reference_dir,
+                            no_cache=no_cache, json_path=json_path, out_dir=out_dir, force=force)
     if light.kind == "area":
         require_proxy_applicable(config.method, light, raster_light(sc, light, light_model))  # before any tracing
     else:

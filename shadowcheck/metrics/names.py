@@ -23,7 +23,7 @@ LOWER = "lower is better"
 HIGHER = "higher is better"
 NEITHER = "neither"
 DIRECTIONS = (LOWER, HIGHER, NEITHER)
-KINDS = ("shadow", "ao", "soft")  # soft: metrics.soft (area lights); no run kind produces it yet
+KINDS = ("shadow", "ao", "soft", "path")  # soft: metrics.soft (area lights); path: compare --path (pipeline.path)
 
 SHADOW, AO, BOTH = ("shadow",), ("ao",), ("shadow", "ao")
 
@@ -240,6 +240,33 @@ METRICS: tuple[Metric, ...] = (
            "noise floor of soft_penumbra_width_error", "width err floor"),
     Metric("soft_penumbra_width_abs_error_floor", ("soft",), "relative width, |raster / truth - 1|", LOWER,
            "noise floor of soft_penumbra_width_abs_error", "width |err| floor"),
+    # ---- path kind: pipeline.path.run_path (compare --path), metrics.flicker (issue 19)
+    Metric("flicker_toggle_rate", ("path",), "toggles per point per frame", LOWER,
+           "lit <-> shadowed changes of the technique at fixed world points (the reference frame's visible surface "
+           "points) per pair of consecutive frames in which the point is visible; the truth's value is 0",
+           "toggle rate"),
+    Metric("flicker_mean_abs_delta", ("path",), "visibility (0..1) per frame", LOWER,
+           "mean |V(frame) - V(frame - 1)| of the technique at the fixed points over the same pairs "
+           "(a filtered method's shimmer)", "mean |dV|"),
+    Metric("flicker_temporal_std", ("path",), "visibility (0..1)", LOWER,
+           "per-point standard deviation of the visibility over the frames that see the point, mean over points "
+           "seen at least twice", "temporal std"),
+    Metric("flicker_points", ("path",), "points", NEITHER,
+           "fixed world points: reference-frame pixels the truth calls lit or shadowed", "points"),
+    Metric("flicker_pairs", ("path",), "point-frame pairs", NEITHER,
+           "pairs of consecutive frames in which a point is visible and evaluated (the toggle rate's denominator)",
+           "pairs"),
+    Metric("flicker_hidden_fraction", ("path",), "fraction of point-frames", NEITHER,
+           "point-frames skipped because the frame does not see the point (occluded, off the film)", "hidden"),
+    Metric("frame_misclassified_fraction_mean", ("path",), "fraction of evaluated pixels", LOWER,
+           "mean over the frames of each frame's misclassified_fraction (stability bought with blur shows here)",
+           "misclassified mean"),
+    Metric("frame_misclassified_fraction_max", ("path",), "fraction of evaluated pixels", LOWER,
+           "worst frame's misclassified_fraction", "misclassified max"),
+    Metric("frame_visibility_mae_mean", ("path",), "visibility (0..1)", LOWER,
+           "mean over the frames of each frame's visibility_mae", "visibility MAE mean"),
+    Metric("frame_texel_utilisation_mean", ("path",), "fraction of texels", HIGHER,
+           "mean over the frames of each frame's texel_utilisation", "texel use mean"),
 )
 
 BY_NAME: dict[str, Metric] = {m.name: m for m in METRICS}

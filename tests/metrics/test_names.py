@@ -35,10 +35,13 @@ def real_records(gl_session):
 # has no run of its own yet: it is pinned to the keys of `soft_metrics` itself; move it here once a run makes it.
 RUN_KINDS = ("shadow", "ao")
 FUNCTION_KINDS = ("soft",)
+# "path" (compare --path) is pinned to the keys of a real path run in tests/pipeline/test_camera_path.py.
+PINNED_ELSEWHERE = ("path",)
 
 
 def test_every_kind_is_pinned():
-    assert set(RUN_KINDS) | set(FUNCTION_KINDS) == set(names.KINDS) and not set(RUN_KINDS) & set(FUNCTION_KINDS)
+    assert set(RUN_KINDS) | set(FUNCTION_KINDS) | set(PINNED_ELSEWHERE) == set(names.KINDS)
+    assert not set(RUN_KINDS) & set(FUNCTION_KINDS)
 
 
 @pytest.mark.parametrize("kind", RUN_KINDS)
