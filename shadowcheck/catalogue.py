@@ -22,13 +22,13 @@ from __future__ import annotations
 from shadowcheck.errors import InputError
 from shadowcheck.lights import LIGHT_KINDS, light_kind
 from shadowcheck.model.options import SHADOW_CORE_OPTIONS, OptionSet, config_class
-from shadowcheck.raster.techniques import TECHNIQUES
+from shadowcheck.raster.techniques import FILTERS, TECHNIQUES, technique_for
 from shadowcheck.shadowmaps.methods import METHODS, applies
 
 
 def _shadow_options() -> OptionSet:
     schema = SHADOW_CORE_OPTIONS.with_choices("method", [n for n, m in METHODS.items() if not m.sole])
-    schema = schema.with_choices("filter", list(TECHNIQUES))
+    schema = schema.with_choices("filter", list(FILTERS))  # a method's own technique (shadow-volume) is no filter
     for owner in (*METHODS.values(), *TECHNIQUES.values()):
         for option in getattr(owner, "own_options", ()):
             schema.add(option)
@@ -51,6 +51,21 @@ def applicable_method(method: str, kind: str) -> str | None:
     return method if applies(method, kind) else None
 
 
+def technique_conflict(method: str, filter_name: str) -> str | None:
+    """Why `--method method` with `--filter filter_name` is no run (a method that draws its
+    own technique, shadow-volume, has no shadow map to filter), or None. Compare and check
+    refuse such a config (`require_technique`), a sweep leaves it out of its plan."""
+    m = METHODS.get(method)
+    if m is None or m.technique is None or filter_name == SHADOW_OPTIONS["filter"].default:
+        return None
+    return f"--method {method} draws its own hard shadows; --filter {filter_name} has no shadow map to filter"
+
+
+def require_technique(config) -> None:
+    """InputError when the config's method and filter do not go together (`technique_conflict`)."""
+    technique_for(config)
+
+
 def methods_taken(kind: str) -> tuple[str, ...]:
     """The `--method` values that apply to lights of kind `kind`."""
     return tuple(m for m in SHADOW_OPTIONS["method"].choices if applicable_method(m, kind) is not None)
@@ -69,4 +84,5 @@ def require_applicable(method: str, light, label: str = "--method") -> str:
 
 
 __all__ = ["LIGHT_KINDS", "METHODS", "SHADOW_OPTIONS", "ShadowConfig", "TECHNIQUES", "applicable_method",
+           "require_technique", "technique_conflict",
            "methods_taken", "require_applicable"]

@@ -133,6 +133,9 @@ class ShadowRaster:
     texel_world: (H, W) float32 the width of one shadow-map texel at the pixel,
     in scene units, measured perpendicular to the light ray.
     timings: seconds per pass; timer says how they were measured.
+    cost: what a technique counts of its own work beyond timings (shadow volumes:
+    silhouette edges, extruded triangles, fill), by name; the record's "cost" (empty:
+    no such key).
     """
 
     gbuffer: GBuffer
@@ -150,3 +153,4 @@ class ShadowRaster:
     timings: dict[str, float] = field(default_factory=dict)
     timer: str = "wall clock after glFinish"
     device: str = ""
+    cost: dict = field(default_factory=dict)

@@ -19,7 +19,7 @@ import numpy as np
 
 from shadowcheck.pipeline import images
 from shadowcheck.model.buffers import LIT, SHADOWED, STATE_NAMES, GBuffer, LightTruth, ShadowRaster, SoftLightTruth
-from shadowcheck.catalogue import ShadowConfig, applicable_method, require_applicable
+from shadowcheck.catalogue import ShadowConfig, applicable_method, require_applicable, require_technique
 from shadowcheck.lights.area import AREA
 from shadowcheck.raster.techniques import technique
 from shadowcheck.raster.techniques.soft import emitter_size
@@ -206,6 +206,7 @@ def run_provenance(info: TruthInfo, raster) -> dict:
             "timer": raster.timer,
             "device": raster.device,
         },
+        **({"cost": dict(raster.cost)} if getattr(raster, "cost", None) else {}),  # a technique's own counts (volumes)
         "truth_key": info.key,
         "machine": machine(),
         "versions": package_versions(),
@@ -273,6 +274,7 @@ def run_shadow(scene: Scene, view: View, light: Light, config: ShadowConfig, *, 
         return run_soft(scene, view, light, config, sensor=sensor, store=store, use_cache=use_cache, gl=gl,
                         light_model=light_model, truth_config=area_truth_config)
     require_applicable(config.method, light, "config.method")
+    require_technique(config)
     truth_gb, truth_light, info = shadow_truth(scene, view, light, store=store, use_cache=use_cache)
     raster = shadow_raster(scene, view, light, config, gl)
     record, pixel_images = result_record(scene, sensor, view, light, config, truth_gb, truth_light, raster, info)
@@ -528,6 +530,7 @@ def run_soft(scene: Scene, view: View, light: Light, config: ShadowConfig, *, se
     truth_config = truth_config if truth_config is not None else AreaTruthConfig()
     proxy = raster_light(scene, light, light_model)
     require_proxy_applicable(config.method, light, proxy, "config.method")
+    require_technique(config)
     truth_gb, truth, truth_b, info, key_b = soft_truth(scene, view, light, truth_config, store=store,
                                                        use_cache=use_cache)
     raster = soft_raster(scene, view, light, proxy, config, gl)

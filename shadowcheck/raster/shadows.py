@@ -1,5 +1,6 @@
 """The shadows of one `RasterScene`: `ShadowRenderer.shadow(view, light, config)` runs
-the technique `config.filter` names (`techniques.TECHNIQUES`) on the light's maps
+the technique `config.filter` names (`techniques.TECHNIQUES`) on the light's maps, or the
+one its map method draws itself (`techniques.technique_for`: `--method shadow-volume`)
 (`maps`: `shadowmaps.methods.map_set`)."""
 
 from __future__ import annotations
@@ -7,7 +8,7 @@ from __future__ import annotations
 from shadowcheck.errors import InputError
 from shadowcheck.model.buffers import GBuffer, ShadowRaster
 from shadowcheck.model.scene import Light, View
-from shadowcheck.raster.techniques import technique
+from shadowcheck.raster.techniques import technique_for
 from shadowcheck.shadowmaps.methods import MapSet, map_set
 
 
@@ -38,4 +39,4 @@ class ShadowRenderer:
         """The technique `config.filter` for (view, light, config); every `ShadowRaster`
         field filled. gbuffer: the receivers, (view.height, view.width); default: the
         scene's own raster G-buffer (its pass time then appears as timings['gbuffer'])."""
-        return technique(config.filter).render(self, view, light, config, gbuffer)
+        return technique_for(config).render(self, view, light, config, gbuffer)

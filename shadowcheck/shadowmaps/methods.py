@@ -13,6 +13,7 @@ options as attributes (a `ShadowConfig`).
 | `pssm`        | directional        | cascades, split_lambda, snap_texels, resolution, cascade_fit, light_rotation, blend_width, blend_mode | `cascades.cascade_light_spaces`     |
 | `lispsm-pssm` | directional        | cascades, split_lambda, lispsm_n, blend_width, blend_mode | `lispsm.lispsm_cascade_light_spaces`   |
 | `cube`        | point              | -                                            | `cube.cube_light_spaces`               |
+| `shadow-volume` | point, spot, directional | -                                    | none: drawn by the technique `shadow-volume` (`raster/techniques/volumes.py`) |
 
 `cube` is a *sole* method: the only one of its light kind, used whatever method a
 config names (design.md: a point light always uses a cube). `applies(method, kind)`
@@ -98,7 +99,10 @@ class MapMethod:
     kinds the method applies to, in this order). options: the config attributes the
     builders read. needs: what the method needs, for the InputError of a light it does
     not apply to. sole: the only method of its light kinds, used whatever method a
-    config names."""
+    config names. technique: the technique that draws the method itself instead of
+    looking maps up (`raster.techniques.technique_for`); such a method has no maps
+    (shadow-volume), is taken whenever a config names it, and is not among a light
+    kind's map methods (`methods_for`)."""
 
     name: str
     builders: Mapping[str, Builder]
@@ -108,6 +112,7 @@ class MapMethod:
     #: `model.options.Option`s this method declares itself (joined into the schema by
     #: `shadowcheck.catalogue`); the shared ones (cascades, lispsm_n, ...) are the core's.
     own_options: tuple = ()
+    technique: str | None = None
 
     @property
     def light_kinds(self) -> tuple[str, ...]:
@@ -205,6 +210,15 @@ register(MapMethod("lispsm-pssm", {"directional": _lispsm_pssm}, ("cascades", "s
 register(MapMethod("cube", {"point": _cube}, needs="a cube map is for point lights", sole=True))
 
 
+def _no_maps(light, view, bounds, config) -> MapSet:
+    return MapSet([])
+
+
+#: Shadow volumes (raster/techniques/volumes.py): no maps; the technique of the same name draws them.
+register(MapMethod("shadow-volume", {kind: _no_maps for kind in ("point", "spot", "directional")},
+                   needs="shadow volumes need a point, spot or directional light", technique="shadow-volume"))
+
+
 def map_method(name: str) -> MapMethod:
     """The registered method `name`; InputError when there is none."""
     method = METHODS.get(name)
@@ -220,8 +234,10 @@ def applies(method: str, kind: str) -> bool:
 
 
 def methods_for(kind: str) -> tuple[str, ...]:
-    """Names of the map methods that apply to lights of kind `kind` (registry order)."""
-    return tuple(name for name, m in METHODS.items() if m.applies_to(kind))
+    """Names of the map methods that apply to lights of kind `kind` (registry order): the
+    methods that draw maps (not shadow-volume, whose technique draws it; `applies` says
+    where that one applies)."""
+    return tuple(name for name, m in METHODS.items() if m.applies_to(kind) and m.technique is None)
 
 
 def map_set(light: Light, view: View, bounds: Bounds, config) -> MapSet:
@@ -230,6 +246,9 @@ def map_set(light: Light, view: View, bounds: Bounds, config) -> MapSet:
     a light kind no method applies to, an unknown method, or a method that does not
     apply to the light (a spot light has no cascades: its map already ends at the
     scene bounds)."""
+    named = METHODS.get(config.method)
+    if named is not None and named.technique is not None and named.applies_to(light.kind):
+        return named.maps(light, view, bounds, config)  # drawn by its own technique: no maps, before any sole method
     usable = [m for m in METHODS.values() if m.applies_to(light.kind)]
     if not usable:
         raise InputError(f"light {light.index} ({light.name}): unsupported light kind {light.kind!r}")

@@ -29,7 +29,7 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColu
                            TimeRemainingColumn)
 from rich.text import Text
 
-from shadowcheck.catalogue import applicable_method
+from shadowcheck.catalogue import applicable_method, technique_conflict
 from shadowcheck.console import make_console
 from shadowcheck.errors import InputError
 from shadowcheck.pipeline.reference_store import Damaged, ReferenceStore
@@ -106,8 +106,11 @@ def plan_sweep(sweep: Sweep, *, loader: str = DEFAULT_LOADER) -> Plan:
                             # an area light is drawn as its hard proxy: the method must apply to the proxy's kind
                             drawn = raster_light(scene, light, cfg.get("light_model", DEFAULT_LIGHT_MODEL)) \
                                 if kind_name == "shadow" else None
-                            if kind_name == "shadow" and applicable_method(cfg["method"], drawn.kind) is None:
-                                pair = (cfg["method"], light.kind)  # decided here, once: never a failed run
+                            if kind_name == "shadow" and (applicable_method(cfg["method"], drawn.kind) is None
+                                                          or technique_conflict(cfg["method"], cfg.get("filter", "hard"))):
+                                conflict = technique_conflict(cfg["method"], cfg.get("filter", "hard"))
+                                pair = (f"{cfg['method']} (no filter {cfg.get('filter')}: it draws its own shadows)"
+                                        if conflict else cfg["method"], light.kind)  # decided here, once: never a failed run
                                 inapplicable[pair] = inapplicable.get(pair, 0) + 1
                                 continue
                             key = kind.truth_key(scene, view, light, cfg)

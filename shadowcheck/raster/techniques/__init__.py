@@ -10,6 +10,7 @@
 | `vsm.py`  | vsm    | moment_blur, moment_filter, min_variance, bleed_reduction | FILTER_VSM, MOMENTS; passes 'moments', 'filter' | nearest |
 | `evsm.py` | evsm   | evsm_positive, evsm_negative, evsm_positive_only + vsm's | FILTER_EVSM, EVSM_NEGATIVE, MOMENTS | nearest |
 | `msm.py`  | msm    | msm_storage, msm_alpha + vsm's (but min_variance) | FILTER_MSM, MSM_QUANTIZED, MOMENTS | nearest |
+| `volumes.py` | shadow-volume | - (chosen by `--method shadow-volume`, not by --filter) | none: its own passes (volume_vs/fs.glsl) | - |
 
 `base.py` says what a technique is and which hooks a new one overrides; `soft.py` what
 the soft ones share (light extent, light depth, sample patterns; SOFT_RESOLVE in soft.glsl). Importing
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 from shadowcheck.errors import InputError
 from shadowcheck.raster.techniques.base import ShadowMapTechnique, Technique
+from shadowcheck.shadowmaps.methods import METHODS
 from shadowcheck.raster.techniques.hard import HARD
 from shadowcheck.raster.techniques.evsm import EVSM_FILTER
 from shadowcheck.raster.techniques.msm import MSM_FILTER
@@ -27,11 +29,14 @@ from shadowcheck.raster.techniques.pcf import PCF_FILTER
 from shadowcheck.raster.techniques.pcf_light import PCF_LIGHT
 from shadowcheck.raster.techniques.pcss import PCSS_FILTER
 from shadowcheck.raster.techniques.vsm import VSM_FILTER
+from shadowcheck.raster.techniques.volumes import SHADOW_VOLUMES
 
 #: Every technique by name, in the order the CLI lists them.
 TECHNIQUES: dict[str, Technique] = {
-    t.name: t for t in (HARD, PCF_FILTER, PCF_LIGHT, PCSS_FILTER, VSM_FILTER, EVSM_FILTER, MSM_FILTER)
+    t.name: t for t in (HARD, PCF_FILTER, PCF_LIGHT, PCSS_FILTER, VSM_FILTER, EVSM_FILTER, MSM_FILTER, SHADOW_VOLUMES)
 }
+#: The techniques --filter names (the others are drawn for the map method that names them).
+FILTERS: tuple[str, ...] = tuple(n for n, t in TECHNIQUES.items() if t.selected_by == "filter")
 
 
 def technique(name: str) -> Technique:
@@ -42,4 +47,18 @@ def technique(name: str) -> Technique:
         raise InputError(f"--filter {name}: unknown filter (choose from {', '.join(TECHNIQUES)})") from None
 
 
-__all__ = ["ShadowMapTechnique", "TECHNIQUES", "Technique", "technique"]
+def technique_for(config) -> Technique:
+    """The technique a config draws: the one its map method names (`MapMethod.technique`:
+    `--method shadow-volume`), else its --filter. InputError for a filter other than the
+    default beside a method that draws its own technique (nothing to filter)."""
+    method = METHODS.get(getattr(config, "method", ""))
+    own = method.technique if method is not None else None
+    if own is None:
+        return technique(config.filter)
+    if config.filter != FILTERS[0]:
+        raise InputError(f"--filter {config.filter}: --method {method.name} draws its own hard shadows (no shadow "
+                         f"map to filter); leave --filter at {FILTERS[0]}")
+    return technique(own)
+
+
+__all__ = ["FILTERS", "ShadowMapTechnique", "TECHNIQUES", "Technique", "technique", "technique_for"]

@@ -41,6 +41,9 @@ class Technique:
     name: str = ""
     options: tuple[str, ...] = ()
     own_options: tuple = ()
+    #: "filter": a --filter value; "method": drawn for the map method that names it
+    #: (`shadowmaps.methods.MapMethod.technique`: shadow volumes), not a --filter choice
+    selected_by: str = "filter"
 
     def defines(self, config) -> dict:
         """This technique's #defines in the shared resolve shader (None: a bare #define)."""
