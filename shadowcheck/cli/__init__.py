@@ -55,10 +55,10 @@ def main():
 
 def _register_commands() -> None:
     """One module per command family (shadowcheck.cli.<command>)."""
-    from shadowcheck.cli import ao, check, compare, doctor, reference, report, sweep, truth, views
+    from shadowcheck.cli import ao, check, compare, doctor, reference, report, score, sweep, truth, views
 
     for command in (doctor.doctor, truth.truth, compare.compare, ao.ao, sweep.sweep, reference.reference,
-                    report.report, check.check, views.views):
+                    report.report, check.check, views.views, score.score):
         main.add_command(command)
 
 

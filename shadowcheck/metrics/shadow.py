@@ -49,11 +49,13 @@ def evaluation_mask(truth_gb: GBuffer, truth_light: LightTruth, raster: ShadowRa
     return truth_has_light & same_shape & np.isfinite(raster.visibility)
 
 
-def classify(truth_gb: GBuffer, truth_light: LightTruth, raster: ShadowRaster, light) -> np.ndarray:
-    """(H, W) uint8 class image (CLASS_* codes)."""
+def classify(truth_gb: GBuffer, truth_light: LightTruth, raster: ShadowRaster, light, *,
+             threshold: float = tol.LIT_THRESHOLD) -> np.ndarray:
+    """(H, W) uint8 class image (CLASS_* codes); a pixel is lit in the raster when its
+    visibility >= threshold (`score --threshold`)."""
     mask = evaluation_mask(truth_gb, truth_light, raster)
     truth_lit = truth_light.state == LIT
-    raster_lit = np.nan_to_num(raster.visibility, nan=0.0) >= tol.LIT_THRESHOLD
+    raster_lit = np.nan_to_num(raster.visibility, nan=0.0) >= threshold
     false_shadow = mask & truth_lit & ~raster_lit
     false_light = mask & ~truth_lit & raster_lit
 
@@ -127,8 +129,10 @@ def visibility_images(truth_light: LightTruth, raster: ShadowRaster, mask: np.nd
     return truth_vis, raster_vis
 
 
-def shadow_metrics(truth_gb: GBuffer, truth_light: LightTruth, raster: ShadowRaster, light) -> tuple[dict, dict]:
-    """The metric values of design.md, and the per-pixel images behind them.
+def shadow_metrics(truth_gb: GBuffer, truth_light: LightTruth, raster: ShadowRaster, light, *,
+                   threshold: float = tol.LIT_THRESHOLD) -> tuple[dict, dict]:
+    """The metric values of design.md, and the per-pixel images behind them (threshold:
+    the visibility from which a raster pixel counts as lit).
 
     Returns (metrics, images) where images holds 'classes' (uint8 CLASS_*),
     'aliasing_factor' (float, nan where undefined) and 'mask' (evaluated pixels).
@@ -136,7 +140,7 @@ def shadow_metrics(truth_gb: GBuffer, truth_light: LightTruth, raster: ShadowRas
     nothing was compared, so nothing may read as a perfect score.
     """
     mask = evaluation_mask(truth_gb, truth_light, raster)
-    classes = classify(truth_gb, truth_light, raster, light)
+    classes = classify(truth_gb, truth_light, raster, light, threshold=threshold)
     evaluated = int(mask.sum())
     counts = {code: int((classes == code).sum()) for code in CLASS_NAMES}
     false_shadow = counts[CLASS_ACNE] + counts[CLASS_ALIAS_SHADOW]

@@ -215,6 +215,9 @@ def config_summary(row: dict) -> str:
             if key in cfg:
                 parts.append(f"{label} {fmt(cfg[key])}")
         return " · ".join(parts)
+    if cfg.get("source") == "engine image":  # `shadowcheck score`: an engine's image, not a shadow-map config
+        image = str((row.get("engine") or {}).get("image", "?")).replace("\\", "/").rsplit("/", 1)[-1]
+        return f"engine image {image} · threshold {fmt(cfg.get('threshold'))}"
     method = cfg.get("method", "?")
     parts = [f"{method} {cfg.get('resolution', '?')}²"]
     if "pssm" in str(method):
