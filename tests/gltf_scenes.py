@@ -214,3 +214,48 @@ def equivalent_xml(width: int = 640, height: int = 480) -> str:
     {cubes[1]}
 </scene>
 """
+
+
+def minimal(*, positions=None, indices=None) -> dict:
+    """The smallest useful glTF as JSON (a dict): a 4 x 4 ground quad and a triangle over it,
+    one perspective camera at (0, 2, 6) looking down -z, one point light; the buffer is a
+    data URI. Tests mutate it field by field."""
+    pos = np.asarray(positions if positions is not None else
+                     [[-2, 0, -2], [2, 0, -2], [2, 0, 2], [-2, 0, 2], [-0.5, 1, 0], [0.5, 1, 0], [0, 1, 0.8]],
+                     np.float32)
+    idx = np.asarray(indices if indices is not None else [0, 2, 1, 0, 3, 2, 4, 5, 6], np.uint16)
+    pos_bytes, idx_bytes = pos.tobytes(), idx.tobytes()
+    pad = b"\0" * (-len(idx_bytes) % 4)
+    data = idx_bytes + pad + pos_bytes
+    return {
+        "asset": {"version": "2.0"},
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "name": "lamp"}]}},
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1, 2]}],
+        "nodes": [{"name": "thing", "mesh": 0},
+                  {"name": "cam", "camera": 0, "translation": [0, 2, 6]},
+                  {"name": "lamp", "translation": [0, 4, 0], "extensions": {"KHR_lights_punctual": {"light": 0}}}],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "aspectRatio": 4 / 3, "znear": 0.1}}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 1}, "indices": 0}]}],
+        "buffers": [{"byteLength": len(data),
+                     "uri": "data:application/octet-stream;base64," + base64.b64encode(data).decode()}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": len(idx_bytes)},
+                        {"buffer": 0, "byteOffset": len(idx_bytes) + len(pad), "byteLength": len(pos_bytes)}],
+        "accessors": [{"bufferView": 0, "componentType": 5123, "type": "SCALAR", "count": len(idx)},
+                      {"bufferView": 1, "componentType": 5126, "type": "VEC3", "count": len(pos)}],
+    }
+
+
+def glb_bytes(doc: dict, blob: bytes = b"") -> bytes:
+    """A .glb container of a glTF JSON dict and an optional BIN chunk."""
+    import json
+    import struct
+
+    text = json.dumps(doc).encode()
+    text += b" " * (-len(text) % 4)
+    chunks = struct.pack("<II", len(text), 0x4E4F534A) + text
+    if blob:
+        blob += b"\0" * (-len(blob) % 4)
+        chunks += struct.pack("<II", len(blob), 0x004E4942) + blob
+    return struct.pack("<III", 0x46546C67, 2, 12 + len(chunks)) + chunks

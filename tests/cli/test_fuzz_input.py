@@ -14,6 +14,7 @@ where a Dr.Jit or driver abort would show as a signal exit code.
 from __future__ import annotations
 
 import copy
+import json
 import random
 import struct
 import subprocess
@@ -226,3 +227,98 @@ def test_mutated_scenes_in_subprocesses(workdir):
                             "--reference", str(workdir / "ref"), "--json", str(workdir / f"sub_{k}.json")],
                            capture_output=True, text=True, timeout=300)
         check_outcome(r.returncode, r.stderr, f"subprocess case {k}\n{text}")
+
+
+# ----------------------------------------------------------------------------- glTF
+# The same property for glTF scenes: JSON mutated field by field (delete, replace with a
+# value of another type or out of range, truncate lists), as .gltf and inside a .glb with
+# a BIN chunk, and the .glb's bytes flipped or cut.
+
+GLTF_VALUES = [None, -1, 0, 1, 3, 7, 5126, 2**40, -1e30, 1e30, 1.5, float("nan"), float("inf"), "abc", "VEC2", "",
+               [], [0], [1, 2, 3], {}, {"a": 1}, True]
+
+
+def _gltf_paths(node, prefix=()):
+    """Every (container, key) in a JSON document, depth first."""
+    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    for key, value in items:
+        yield node, key
+        yield from _gltf_paths(value, prefix + (key,))
+
+
+def mutate_gltf(choose, doc: dict) -> dict:
+    doc = copy.deepcopy(doc)
+    for _ in range(choose.integer(1, 3)):
+        paths = list(_gltf_paths(doc))
+        if not paths:
+            break
+        container, key = paths[choose.integer(0, len(paths) - 1)]
+        op = choose.choice(["delete", "set", "set", "set"])
+        if op == "delete":
+            del container[key]
+        else:
+            container[key] = copy.deepcopy(GLTF_VALUES[choose.integer(0, len(GLTF_VALUES) - 1)])
+    return doc
+
+
+def _glb_of(doc: dict) -> bytes:
+    import base64
+
+    import gltf_scenes
+
+    doc = copy.deepcopy(doc)
+    blob = b""
+    buffers = doc.get("buffers")
+    if isinstance(buffers, list) and buffers and isinstance(buffers[0], dict):
+        uri = buffers[0].get("uri")
+        if isinstance(uri, str) and uri.startswith("data:"):
+            blob = base64.b64decode(uri.split(",", 1)[1])
+            del buffers[0]["uri"]
+    return gltf_scenes.glb_bytes(doc, blob)
+
+
+def test_base_gltf_succeeds(workdir, capfd):
+    import gltf_scenes
+
+    (workdir / "base.gltf").write_text(json.dumps(gltf_scenes.minimal()))
+    (workdir / "base.glb").write_bytes(_glb_of(gltf_scenes.minimal()))
+    for name in ("base.gltf", "base.glb"):
+        code = run_in_process(["compare", str(workdir / name), *TINY, "--no-cache", "--reference", str(workdir / "ref"),
+                               "--json", str(workdir / "base.json")])
+        err = capfd.readouterr().err
+        assert code == 0, err
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(data=st.data(), container=st.sampled_from(["gltf", "glb", "glb-bytes"]),
+       command=st.sampled_from(["compare", "compare", "truth"]))
+def test_mutated_gltf_never_crashes(workdir, capfd, data, container, command):
+    import gltf_scenes
+
+    choose = HypothesisChoices(data)
+    doc = gltf_scenes.minimal()
+    if container != "glb-bytes":
+        doc = mutate_gltf(choose, doc)
+    scene = workdir / ("mutated.gltf" if container == "gltf" else "mutated.glb")
+    if container == "gltf":
+        scene.write_text(json.dumps(doc))
+    else:
+        raw = bytearray(_glb_of(doc))
+        if container == "glb-bytes":
+            for _ in range(choose.integer(1, 4)):
+                raw[choose.integer(0, len(raw) - 1)] = choose.integer(0, 255)
+            if choose.integer(0, 3) == 0:
+                raw = raw[: choose.integer(0, len(raw))]
+        scene.write_bytes(bytes(raw))
+    out = workdir / ("t.npz" if command == "truth" else "r.json")
+    out.unlink(missing_ok=True)
+    args = [command, str(scene), "--width", "32", "--height", "24", "--reference", str(workdir / "ref"),
+            "--out" if command == "truth" else "--json", str(out)]
+    if command == "compare":
+        args += ["--resolution", "64"]
+    capfd.readouterr()
+    code = run_in_process(args)
+    err = capfd.readouterr().err
+    check_outcome(code, err, f"args {args}\n--- scene ---\n{json.dumps(doc)[:3000]}")
+    if code == 2:
+        assert not out.exists(), "a failed run wrote its output"
