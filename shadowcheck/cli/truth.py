@@ -1,4 +1,4 @@
-"""The `truth` command: the exact per-pixel truth of one view, written as .npz."""
+"""The `truth` command: the exact per-pixel truth of one view, written as .npz or multi-layer .exr."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from shadowcheck.files import check_output_paths
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.shadow import select
 from shadowcheck.pipeline.truth_cache import view_truth
-from shadowcheck.pipeline.truth_file import save_truth
+from shadowcheck.pipeline.truth_file import save_truth, truth_arrays, truth_metadata
 from shadowcheck.model.options import AO_TRUTH_OPTIONS, AREA_TRUTH_OPTIONS, TRUTH_COMMAND_AO_FLAGS, AreaTruthConfig
 
 
@@ -25,7 +25,8 @@ from shadowcheck.model.options import AO_TRUTH_OPTIONS, AREA_TRUTH_OPTIONS, TRUT
 @schema_options(AO_TRUTH_OPTIONS, only=("samples", "seed"), rename=TRUTH_COMMAND_AO_FLAGS,
                 dest={"samples": "ao_samples", "seed": "ao_seed"})
 @schema_options(AREA_TRUTH_OPTIONS)
-@click.option("--out", type=click.Path(dir_okay=False), required=True, help="The .npz to write.")
+@click.option("--out", type=click.Path(dir_okay=False), required=True,
+              help="The file to write: .npz, or .exr for the same images as one multi-layer OpenEXR file.")
 def truth(scene, sensor, width, height, no_cache, reference_dir, ao_radius, ao_samples, ao_seed, light_samples,
           light_seed, light_target_stderr, out):
     """Ray-trace the exact truth of one view (every light, and AO with --ao-radius) and write it as .npz.
@@ -51,10 +52,25 @@ def truth(scene, sensor, width, height, no_cache, reference_dir, ao_radius, ao_s
                               ao=ao_cfg if ao_radius is not None else None, area=area_cfg, progress=progress)
     for info in infos:
         warn(info.warning)
-    save_truth(out, t, origin=sc.origin)
+    write_truth_file(out, t, sc, view, sensor)
     stored = sum(info.cached for info in infos)
     click.echo(f"wrote {out}: {view.width}x{view.height}, {len(t.lights)} light(s){', AO' if t.ao is not None else ''}, "
                f"{t.seconds:.2f} s" + (f" ({stored} of {len(infos)} from the reference store)" if stored else ""))
+
+
+def write_truth_file(out, truth, scene, view, sensor: int) -> None:
+    """The `truth` command's file: world positions and the metadata (pipeline/truth_file.py),
+    as .npz, or as a multi-layer EXR when the name ends in .exr (pipeline/truth_exr.py)."""
+    from shadowcheck.pipeline.reference_store import TRUTH_VERSION
+    from shadowcheck.provenance import package_versions
+
+    meta = truth_metadata(scene, view, sensor, truth_version=TRUTH_VERSION, versions=package_versions())
+    if str(out).lower().endswith(".exr"):
+        from shadowcheck.pipeline.truth_exr import save_truth_exr
+
+        save_truth_exr(out, truth_arrays(truth, origin=scene.origin, metadata=meta))
+    else:
+        save_truth(out, truth, origin=scene.origin, metadata=meta)
 
 
 @contextlib.contextmanager

@@ -8,14 +8,23 @@ light (`SoftLightTruth`) has `state_{j}` (0, 1, 3, 4 umbra, 5 penumbra),
 adaptive mode the (H, W) int32 samples per pixel) and, in the adaptive mode only,
 `light_target_stderr_{j}` (float64 scalar). AO adds `ao`, `ao_stderr`, `ao_params`
 (radius, samples, seed as float64, as always) and `ao_seed` (uint64: the seed exactly;
-files without it are read from `ao_params`). The `truth` command's file also carries
-`origin` (float64 (3,)): `position` is in the re-centred scene frame, world = position +
-origin. A hard light's arrays are exactly what they always were (store entries of hard
-lights keep their bytes).
+files without it are read from `ao_params`).
+
+The `truth` command's file (written with `metadata`) is for readers outside the pipeline:
+`position` is (H, W, 3) float64 in the scene file's world coordinates (the re-centred
+float32 position plus `Scene.origin`, in float64), `origin` (float64 (3,)) says where the
+pipeline's frame sat, and `metadata` (a 0-d unicode array holding JSON, `truth_metadata`)
+names the scene, its content hash, the sensor, the film, the lights, the truth version and
+the versions that made it (`"position_frame": "world"`). `load_truth` hands the pipeline
+the scene frame back (float32 of world - origin). Files of the `truth` command from before
+(an `origin` but no `metadata`) hold scene-frame positions and are read as they were.
+Reference-store entries carry neither: their bytes, and the store's truth version, are
+unchanged (a hard light's arrays are exactly what they always were).
 """
 
 from __future__ import annotations
 
+import json
 import zipfile
 from pathlib import Path
 
@@ -44,13 +53,41 @@ def _area_arrays(j: int, lt: SoftLightTruth) -> dict[str, np.ndarray]:
     return arrays
 
 
-def truth_arrays(truth: Truth, *, origin=None) -> dict[str, np.ndarray]:
-    """The arrays of a truth file; `origin` (3,): the scene frame's place in world coordinates
-    (the `truth` command's file; store entries leave it out)."""
+#: what `metadata["position_frame"]` says of a file whose `position` is in world coordinates
+WORLD_FRAME = "world"
+
+
+def truth_metadata(scene, view, sensor: int, *, truth_version, versions: dict) -> dict:
+    """What a reader of the `truth` command's file needs to know besides the images (JSON)."""
+    return {
+        "format": "shadowcheck-truth",
+        "position_frame": WORLD_FRAME,
+        "scene": scene.path,
+        "content_hash": scene.content_hash,
+        "origin": [float(x) for x in np.asarray(scene.origin, np.float64)],
+        "sensor": {"index": int(sensor), "name": view.name, "kind": view.kind},
+        "width": int(view.width),
+        "height": int(view.height),
+        "lights": [{"index": li.index, "kind": li.kind, "name": li.name} for li in scene.lights],
+        "ignored_emitters": list(scene.ignored_emitters),
+        "truth_version": truth_version,
+        "versions": dict(versions),
+    }
+
+
+def truth_arrays(truth: Truth, *, origin=None, metadata: dict | None = None) -> dict[str, np.ndarray]:
+    """The arrays of a truth file. Store entries pass neither option. `origin` (3,): the scene
+    frame's place in world coordinates; with `metadata` (the `truth` command's file) `position`
+    becomes float64 world coordinates and the metadata is stored as JSON."""
     gb = truth.gbuffer
+    position = gb.position.astype(np.float32)
+    if metadata is not None:
+        if origin is None:
+            raise ValueError("a truth file with metadata needs the origin (its positions are world coordinates)")
+        position = position.astype(np.float64) + np.asarray(origin, np.float64).reshape(3)
     arrays = {
         "depth": gb.depth.astype(np.float32),
-        "position": gb.position.astype(np.float32),
+        "position": position,
         "normal": gb.normal.astype(np.float32),
         "shape_id": gb.shape_id.astype(np.int32),
     }
@@ -67,12 +104,39 @@ def truth_arrays(truth: Truth, *, origin=None) -> dict[str, np.ndarray]:
         arrays["ao_seed"] = np.array(int(truth.ao.seed), np.uint64)
     if origin is not None:
         arrays["origin"] = np.asarray(origin, np.float64).reshape(3)
+    if metadata is not None:
+        arrays["metadata"] = np.array(json.dumps(metadata, sort_keys=True))
     return arrays
 
 
-def save_truth(path: Path, truth: Truth, *, origin=None) -> None:
-    arrays = truth_arrays(truth, origin=origin)
+def save_truth(path: Path, truth: Truth, *, origin=None, metadata: dict | None = None) -> None:
+    arrays = truth_arrays(truth, origin=origin, metadata=metadata)
     write_atomic(path, lambda f: np.savez_compressed(f, **arrays))
+
+
+def file_metadata(arrays: dict) -> dict | None:
+    """The metadata of a truth file's arrays (None: a store entry or an older file)."""
+    if "metadata" not in arrays:
+        return None
+    value = arrays["metadata"]
+    if value.ndim != 0 or value.dtype.kind != "U":
+        raise ValueError("metadata is not a JSON string")
+    try:
+        meta = json.loads(str(value[()]))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"metadata is not JSON ({exc.msg})") from None
+    if not isinstance(meta, dict):
+        raise ValueError("metadata is not a JSON object")
+    return meta
+
+
+def read_metadata(path: Path) -> dict | None:
+    """The metadata of a truth .npz (None when it has none); InputError when unreadable."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return file_metadata({k: data[k] for k in data.files if k == "metadata"})
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise InputError(f"{path}: unreadable truth file ({type(exc).__name__}: {exc})") from None
 
 
 def _scalar_int(a: np.ndarray, name: str) -> int:
@@ -103,9 +167,14 @@ def load_truth(path: Path) -> Truth:
     missing = [k for k in GBUFFER_KEYS if k not in arrays]
     if missing:
         raise InputError(f"{path}: not a shadowcheck truth file (missing {', '.join(missing)})")
-    gb = GBuffer(**{k: arrays[k] for k in GBUFFER_KEYS})
     lights = {}
     try:
+        meta = file_metadata(arrays)
+        if meta is not None and meta.get("position_frame") == WORLD_FRAME:  # back to the pipeline's scene frame
+            if "origin" not in arrays or arrays["origin"].shape != (3,):
+                raise ValueError("world positions without a (3,) origin")
+            arrays["position"] = (arrays["position"].astype(np.float64) - arrays["origin"]).astype(np.float32)
+        gb = GBuffer(**{k: arrays[k] for k in GBUFFER_KEYS})
         for key in arrays:
             if key.startswith("state_"):
                 j = int(key.split("_", 1)[1])
