@@ -245,7 +245,7 @@ def trace_ao(
         occluded = target.occluded
         if extent is None:
             extent = float(target.scale)
-        if len(getattr(target, "triangles", ())) and hasattr(target, "mi_scene"):
+        if len(getattr(target, "triangles", ())) and hasattr(target, "mi_scene") and getattr(target, "cutouts", None) is None:
             mi_scene = target.mi_scene
     elif hasattr(target, "ray_test"):
         occluded = mitsuba_occluder(target)

@@ -223,7 +223,8 @@ def trace_area_light(
     out = _Output.empty(h * w)
     sizes = _replicate_sizes(samples)
     per_chunk = max(1, int(chunk_rays) // (len(sizes) * sizes[0]))
-    tracer = _DrJitRounds(ts, emitter, seed, sizes) if fast else _NumpyRounds(ts, emitter, seed, sizes)
+    use_kernel = fast and getattr(ts, "cutouts", None) is None  # the kernel traces opaque triangles only
+    tracer = _DrJitRounds(ts, emitter, seed, sizes) if use_kernel else _NumpyRounds(ts, emitter, seed, sizes)
     pos_all = gb.position.reshape(-1, 3)
     nrm_all = gb.normal.reshape(-1, 3)
     for start in range(0, pix.size, per_chunk):
