@@ -78,10 +78,10 @@ def select(scene: Scene, sensor: int, light_index: int | None, width: int | None
                          f"more than the {MAX_PIXELS} (4096x4096) one run supports")
     if light_index is None:
         return view, None
-    if not scene.lights:
-        ignored = f" (ignored: {', '.join(scene.ignored_emitters)})" if scene.ignored_emitters else ""
-        raise InputError(f"{scene.path}: the scene has no point, spot or directional light and no area "
-                         f"emitter{ignored}")
+    if not scene.lights:  # constant / envmap light everything alike: no hard shadow to compare, but AO
+        has = ", ".join(scene.ignored_emitters) or "no emitter"
+        raise InputError(f"{scene.path}: no shadow-casting light (has: {has}); `shadowcheck ao` compares ambient "
+                         "occlusion for this scene")
     return view, scene.light(light_index)
 
 
