@@ -151,12 +151,13 @@ def score_warnings(scene: Scene, view: View, light: Light, truth_gb: GBuffer, st
     return [f"{scene.path}: {ssim_key} is null: {small}"] if small else []
 
 
-def shadow_maps(scene: Scene, view: View, light: Light, config: ShadowConfig) -> dict:
+def shadow_maps(scene: Scene, view: View, light: Light, config: ShadowConfig, receivers=None) -> dict:
     """What the raster drew, for the record: the map method (a point light's `uniform`
     is its cube), how many maps and what the method chose per map (LiSPSM: n, n_opt,
     ...; inf becomes null: no warp). The same `map_set` call as the renderer's
-    (`raster.shadows.ShadowRenderer.maps`), numpy only."""
-    maps = map_set(light, view, scene.bounds(), config)
+    (`raster.shadows.ShadowRenderer.maps`), numpy only. receivers: the raster's own
+    G-buffer positions, for the methods that fit to them (SDSM)."""
+    maps = map_set(light, view, scene.bounds(), config, receivers)
     out = {"method": applicable_method(config.method, light.kind), "count": len(maps)}
     if any(space.params for space in maps.spaces):
         out["params"] = [dict(space.params) if space.params else None for space in maps.spaces]
@@ -166,7 +167,8 @@ def shadow_maps(scene: Scene, view: View, light: Light, config: ShadowConfig) ->
 def run_header(scene: Scene, sensor: int, view: View, light: Light) -> dict:
     """The keys that open every shadow record (design.md): which scene, view and light."""
     return {"scene": scene.path, "scene_hash": scene.content_hash, "sensor": sensor, "light": light.index,
-            "light_name": light.name, "light_type": light.kind, "width": view.width, "height": view.height}
+            "light_name": light.name, "light_type": light.kind, "width": view.width, "height": view.height,
+            **scene.params.as_record()}  # scene_defines / scene_search_path, when the scene was loaded with them
 
 
 def result_record(scene: Scene, sensor: int, view: View, light: Light, config: ShadowConfig, truth_gb: GBuffer,
@@ -174,7 +176,8 @@ def result_record(scene: Scene, sensor: int, view: View, light: Light, config: S
     """The JSON object of design.md (and the per-pixel metric images). Values with no
     score are None, as in the JSON files (nan / inf only inside numpy)."""
     metrics, pixel_images = shadow_metrics(truth_gb, truth_light, raster, light)
-    maps = map_set(light, view, scene.bounds(), config)  # issue 19: texel utilisation and seams, beside the error
+    receivers = raster.gbuffer.position  # the raster's own G-buffer: SDSM's maps were fitted to it
+    maps = map_set(light, view, scene.bounds(), config, receivers)  # issue 19: texel use and seams, beside the error
     use, per_map_use = map_use_metrics(view, maps, truth_gb, truth_light, raster, pixel_images["mask"],
                                        config.resolution)
     metrics.update(use)
@@ -184,7 +187,7 @@ def result_record(scene: Scene, sensor: int, view: View, light: Light, config: S
     record = {
         **run_header(scene, sensor, view, light),
         "config": config.as_dict(),
-        "shadow_maps": {**shadow_maps(scene, view, light, config), "texel_utilisation": per_map_use},
+        "shadow_maps": {**shadow_maps(scene, view, light, config, receivers), "texel_utilisation": per_map_use},
         "metrics": metrics,
         "alignment": alignment(truth_gb, raster.gbuffer),
         **run_provenance(info, raster),
@@ -462,7 +465,7 @@ def soft_record(scene: Scene, sensor: int, view: View, light: Light, proxy: Ligh
         **run_header(scene, sensor, view, light),
         "config": {**config.as_dict(), "light_model": light_model, **truth_config.as_dict()},
         "proxy": proxy_summary(scene, light, proxy, config, light_model),
-        "shadow_maps": shadow_maps(scene, view, proxy, config),
+        "shadow_maps": shadow_maps(scene, view, proxy, config, raster.gbuffer.position),
         "metrics": metrics,
         "truth": truth_summary(truth_config, truth, truth_b),
         "alignment": alignment(truth_gb, raster.gbuffer),

@@ -9,7 +9,7 @@ from shadowcheck.errors import InputError
 from shadowcheck.model.buffers import GBuffer, ShadowRaster
 from shadowcheck.model.scene import Light, View
 from shadowcheck.raster.techniques import technique_for
-from shadowcheck.shadowmaps.methods import MapSet, map_set
+from shadowcheck.shadowmaps.methods import MapSet, map_set, needs_receivers
 
 
 class ShadowRenderer:
@@ -21,8 +21,11 @@ class ShadowRenderer:
         self.gl = raster_scene.gl
 
     def maps(self, view: View, light: Light, config) -> MapSet:
-        """The maps of (view, light, config) and how receivers pick theirs."""
-        return map_set(light, view, self.rs.scene.bounds(), config)
+        """The maps of (view, light, config) and how receivers pick theirs. A method that
+        fits to the receivers (SDSM) gets this scene's own G-buffer of the view (the depth
+        pre-pass an engine reduces), whatever receivers the technique then shades."""
+        receivers = self.rs.gbuffer(view).position if needs_receivers(config) else None
+        return map_set(light, view, self.rs.scene.bounds(), config, receivers)
 
     def receivers(self, view: View, gbuffer: GBuffer | None, timings: dict) -> GBuffer:
         """The receivers of a pass: `gbuffer`, which must be (view.height, view.width),

@@ -1,7 +1,8 @@
 """What a shadow map must cover: the camera's view volume, clipped to the scene, as
 a convex body (numpy only, float64).
 
-- `view_frustum_corners`, `depth_range_of_points`, `visible_depth_range`: the
+- `view_frustum_corners`, `depth_range_of_points`, `visible_depth_range`,
+  `turn_invariant_depth_range` (the sphere fit's: eye distances to the bounds): the
   camera's view volume, optionally between two eye depths (one cascade's slice),
   built with the project's one camera model;
 - `clip_planes`, `box_planes`, `polytope_vertices`: convex polytopes as
@@ -20,7 +21,7 @@ import numpy as np
 
 from shadowcheck.model.camera import gl_projection_matrix, gl_view_matrix
 from shadowcheck.model.scene import View
-from shadowcheck.shadowmaps.frames import box_corners, project
+from shadowcheck.shadowmaps.frames import box_corners, distance_to_box, project
 
 # --- the camera's view volume ---------------------------------------------------------------
 
@@ -57,6 +58,18 @@ def visible_depth_range(view: View, bounds: tuple[np.ndarray, np.ndarray]) -> tu
     zmin, zmax = depth_range_of_points(view, box_corners(*bounds))
     n, f = max(view.near, zmin), min(view.far, zmax)
     return (n, f) if f > n else None
+
+
+def turn_invariant_depth_range(view: View, bounds) -> tuple[float, float] | None:
+    """The view's [near, far] clipped to the eye's distances to the scene bounds (the
+    nearest point and the farthest corner), which do not change as the camera turns
+    (unlike the view-axis depth range of `visible_depth_range`): the splits of a
+    sphere fit, so that its cascades keep their sizes when the camera looks around."""
+    lo, hi = (np.asarray(b, np.float64) for b in bounds)
+    far_corner = float(np.max(np.linalg.norm(box_corners(lo, hi) - view.eye, axis=1)))
+    n, f = max(view.near, distance_to_box(view.eye, lo, hi)), min(view.far, far_corner)
+    return (n, f) if f > n else None
+
 
 
 # --- convex bodies: what a map must cover ---------------------------------------------------

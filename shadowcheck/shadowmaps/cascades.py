@@ -15,8 +15,8 @@ import numpy as np
 
 from shadowcheck.errors import InputError
 from shadowcheck.model.scene import Light, View
-from shadowcheck.shadowmaps.body import visible_depth_range
-from shadowcheck.shadowmaps.frames import LightSpace, box_corners, distance_to_box
+from shadowcheck.shadowmaps.body import turn_invariant_depth_range, visible_depth_range
+from shadowcheck.shadowmaps.frames import LightSpace
 from shadowcheck.shadowmaps.ortho import fit_slice, rotated_directional_view
 
 
@@ -61,17 +61,6 @@ def cascade_light_spaces(
         proj, near, far = fit_slice(v, view, bounds, a, b, fit, snap_resolution=snap_resolution)
         spaces.append(LightSpace("orthographic", v, proj, near, far, np.linalg.inv(v)[:3, 3], d))
     return spaces, splits
-
-
-def turn_invariant_depth_range(view: View, bounds) -> tuple[float, float] | None:
-    """The view's [near, far] clipped to the eye's distances to the scene bounds (the
-    nearest point and the farthest corner), which do not change as the camera turns
-    (unlike the view-axis depth range of `visible_depth_range`): the splits of a
-    sphere fit, so that its cascades keep their sizes when the camera looks around."""
-    lo, hi = (np.asarray(b, np.float64) for b in bounds)
-    far_corner = float(np.max(np.linalg.norm(box_corners(lo, hi) - view.eye, axis=1)))
-    n, f = max(view.near, distance_to_box(view.eye, lo, hi)), min(view.far, far_corner)
-    return (n, f) if f > n else None
 
 
 def blend_bands(splits: np.ndarray, blend: float) -> np.ndarray:

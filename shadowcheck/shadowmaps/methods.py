@@ -12,6 +12,8 @@ options as attributes (a `ShadowConfig`).
 | `lispsm`      | spot, directional  | lispsm_n                                     | `lispsm.lispsm_light_space`            |
 | `pssm`        | directional        | cascades, split_lambda, snap_texels, resolution, cascade_fit, light_rotation, blend_width, blend_mode | `cascades.cascade_light_spaces`     |
 | `lispsm-pssm` | directional        | cascades, split_lambda, lispsm_n, blend_width, blend_mode | `lispsm.lispsm_cascade_light_spaces`   |
+| `sdsm`        | directional        | as pssm, and sdsm_tight_xy                   | `sdsm.sdsm_light_spaces` (the receivers' depth range) |
+| `lispsm-sdsm` | directional        | as lispsm-pssm                               | `sdsm.sdsm_light_spaces(warp=True)`    |
 | `cube`        | point              | -                                            | `cube.cube_light_spaces`               |
 | `shadow-volume` | point, spot, directional | -                                    | none: drawn by the technique `shadow-volume` (`raster/techniques/volumes.py`) |
 
@@ -36,6 +38,7 @@ from shadowcheck.shadowmaps.cascades import (BLEND_MODES, blend_weight, cascade_
                                              dither_threshold)
 from shadowcheck.shadowmaps.cube import cube_face_of, cube_light_spaces
 from shadowcheck.shadowmaps.lispsm import LISPSM_BY_KIND, lispsm_cascade_light_spaces, lispsm_light_space
+from shadowcheck.shadowmaps.sdsm import sdsm_light_spaces
 from shadowcheck.shadowmaps.ortho import CASCADE_FITS, LIGHT_ROTATIONS, directional_light_space
 from shadowcheck.shadowmaps.projector import projector_light_space
 from shadowcheck.shadowmaps.spot import spot_light_space
@@ -113,6 +116,8 @@ class MapMethod:
     #: `shadowcheck.catalogue`); the shared ones (cascades, lispsm_n, ...) are the core's.
     own_options: tuple = ()
     technique: str | None = None
+    #: the builders also take the receivers' (H, W, 3) positions (SDSM: the G-buffer's depth range)
+    receivers: bool = False
 
     @property
     def light_kinds(self) -> tuple[str, ...]:
@@ -121,10 +126,15 @@ class MapMethod:
     def applies_to(self, kind: str) -> bool:
         return kind in self.builders
 
-    def maps(self, light: Light, view: View, bounds: Bounds, config) -> MapSet:
+    def maps(self, light: Light, view: View, bounds: Bounds, config, receivers=None) -> MapSet:
         build = self.builders.get(light.kind)
         if build is None:
             raise InputError(f"--method {self.name}: {self.needs} (light {light.index} is a {light.kind} light)")
+        if self.receivers:
+            if receivers is None:
+                raise InputError(f"--method {self.name}: fits its maps to a view's receivers (its G-buffer), "
+                                 "which this command does not have")
+            return build(light, view, bounds, config, receivers)
         return build(light, view, bounds, config)
 
 
@@ -210,6 +220,30 @@ register(MapMethod("lispsm-pssm", {"directional": _lispsm_pssm}, ("cascades", "s
 register(MapMethod("cube", {"point": _cube}, needs="a cube map is for point lights", sole=True))
 
 
+def _sdsm(light, view, bounds, config, receivers) -> MapSet:
+    spaces, splits = sdsm_light_spaces(light, view, bounds, config, receivers, snap_resolution=_snap_resolution(config))
+    return MapSet(spaces, "cascade", splits, config.blend_width, config.blend_mode)
+
+
+def _lispsm_sdsm(light, view, bounds, config, receivers) -> MapSet:
+    spaces, splits = sdsm_light_spaces(light, view, bounds, config, receivers, warp=True)
+    return MapSet(spaces, "cascade", splits, config.blend_width, config.blend_mode)
+
+
+#: SDSM (Lauritzen et al. 2011, shadowmaps/sdsm.py): cascades over the G-buffer's depth range.
+SDSM_OPTIONS = (
+    Option("sdsm_tight_xy", bool, False, "SDSM: fit each cascade to the light-space x/y bounds of the receivers in "
+           "its slice (else to the slice's view frustum)."),
+)
+register(MapMethod("sdsm", {"directional": _sdsm}, ("cascades", "split_lambda", "snap_texels", "resolution",
+                                                    "cascade_fit", "light_rotation", "blend_width", "blend_mode",
+                                                    "sdsm_tight_xy"),
+                   needs="cascades need a directional light", own_options=SDSM_OPTIONS, receivers=True))
+register(MapMethod("lispsm-sdsm", {"directional": _lispsm_sdsm}, ("cascades", "split_lambda", "lispsm_n",
+                                                                  "blend_width", "blend_mode"),
+                   needs="cascades need a directional light", receivers=True))
+
+
 def _no_maps(light, view, bounds, config) -> MapSet:
     return MapSet([])
 
@@ -240,12 +274,19 @@ def methods_for(kind: str) -> tuple[str, ...]:
     return tuple(name for name, m in METHODS.items() if m.applies_to(kind) and m.technique is None)
 
 
-def map_set(light: Light, view: View, bounds: Bounds, config) -> MapSet:
+def needs_receivers(config) -> bool:
+    """Whether `config.method` fits its maps to the receivers (map_set then needs receivers=)."""
+    m = METHODS.get(config.method)
+    return m is not None and m.receivers
+
+
+def map_set(light: Light, view: View, bounds: Bounds, config, receivers=None) -> MapSet:
     """The maps of `config.method` for the light (`METHODS`); a light kind with a sole
     method (a point light: its cube) gets that one whatever the method. InputError for
     a light kind no method applies to, an unknown method, or a method that does not
     apply to the light (a spot light has no cascades: its map already ends at the
-    scene bounds)."""
+    scene bounds). receivers: the view's own receivers' (H, W, 3) positions, for the
+    methods that fit to them (`needs_receivers`: sdsm, lispsm-sdsm)."""
     named = METHODS.get(config.method)
     if named is not None and named.technique is not None and named.applies_to(light.kind):
         return named.maps(light, view, bounds, config)  # drawn by its own technique: no maps, before any sole method
@@ -255,4 +296,4 @@ def map_set(light: Light, view: View, bounds: Bounds, config) -> MapSet:
     for m in usable:
         if m.sole:
             return m.maps(light, view, bounds, config)
-    return map_method(config.method).maps(light, view, bounds, config)
+    return map_method(config.method).maps(light, view, bounds, config, receivers)

@@ -21,7 +21,7 @@ import numpy as np
 from shadowcheck.errors import InputError
 from shadowcheck.model.camera import look_at, orthographic
 from shadowcheck.model.scene import Light, View
-from shadowcheck.shadowmaps.body import view_body, view_frustum_corners, visible_depth_range
+from shadowcheck.shadowmaps.body import turn_invariant_depth_range, view_body, view_frustum_corners, visible_depth_range
 from shadowcheck.shadowmaps.frames import LightSpace, box_corners, grow_range, light_look_at, transform_points
 
 
@@ -168,9 +168,7 @@ def directional_light_space(
     d = d / np.linalg.norm(d)
     v = rotated_directional_view(d, bounds, view, rotation)
     rng = visible_depth_range(view, bounds)
-    if fit == "sphere":  # a range that does not change as the camera turns (cascades.turn_invariant_depth_range)
-        from shadowcheck.shadowmaps.cascades import turn_invariant_depth_range
-
+    if fit == "sphere":  # a range that does not change as the camera turns
         rng = turn_invariant_depth_range(view, bounds)
     if rng is None and fit == "tight":
         proj, near, far = fit_ortho(v, box_corners(*bounds), bounds, snap_resolution=snap_resolution)

@@ -38,8 +38,10 @@ def test_every_technique_variant_compiles(gl, name):
     for kind, light in LIGHTS.items():
         for method in methods_for(kind):
             for cfg in configs(name):
-                cfg = cfg.replace(method="uniform" if method == "cube" else method, cascades=3)
-                maps = map_set(light, view, bounds, cfg)
+                cfg = cfg.replace(method="uniform" if method == "cube" else method, cascades=3,
+                                  blend_width=0.2 if method == "pssm" else 0.0)  # pssm: the CASCADE_BLEND variant
+                receivers = (view.eye + np.array([1.0, 2.0, 4.0])[:, None] * view.forward)[None]  # for SDSM
+                maps = map_set(light, view, bounds, cfg, receivers)
                 defines = tech.resolve_defines(light, maps, cfg)
                 assert LIGHT_KINDS[kind].define in defines and defines["MAP_COUNT"] == len(maps)
                 with gl.scope() as own:

@@ -17,8 +17,8 @@ from shadowcheck.metrics.map_use import seam_mask, texel_utilisation
 from shadowcheck.model.buffers import LIT, SHADOWED, GBuffer, ShadowRaster
 from shadowcheck.raster.gbuffer import RasterScene
 from shadowcheck.shadowmaps.body import view_body, view_frustum_corners
-from shadowcheck.shadowmaps.cascades import (BAYER4, blend_bands, blend_weight, dither_threshold,
-                                             turn_invariant_depth_range)
+from shadowcheck.shadowmaps.body import turn_invariant_depth_range
+from shadowcheck.shadowmaps.cascades import BAYER4, blend_bands, blend_weight, dither_threshold
 from shadowcheck.shadowmaps.frames import map_coords, transform_points
 from shadowcheck.shadowmaps.methods import map_set
 from shadowcheck.shadowmaps.ortho import slice_sphere

@@ -40,7 +40,7 @@ SELECTABLE = ("uniform", "lispsm", "pssm", "lispsm-pssm")
 APPLICABLE = {
     "point": ("cube",),
     "spot": ("uniform", "lispsm"),
-    "directional": ("uniform", "lispsm", "pssm", "lispsm-pssm"),
+    "directional": ("uniform", "lispsm", "pssm", "lispsm-pssm", "sdsm", "lispsm-sdsm"),
     "area": (),  # drawn as its hard proxy (lights/area.py): no maps of its own
     "projector": ("uniform",),
 }
@@ -48,6 +48,11 @@ LIGHTS = {"point": POINT, "spot": SPOT, "directional": SUN, "projector": PROJECT
 
 
 # --- map methods -------------------------------------------------------------------------
+
+
+def receivers_on_the_view_axis(view, depths=(1.0, 2.0, 4.0)):
+    """(1, N, 3) G-buffer positions for the methods that fit to the receivers (SDSM)."""
+    return (view.eye + np.asarray(depths, np.float64)[:, None] * view.forward)[None]
 
 
 def test_methods_that_apply_to_each_light_kind():
@@ -66,8 +71,9 @@ def test_every_method_that_applies_builds_its_maps_and_reads_declared_options():
         for name in methods_for(kind):
             method = METHODS[name]
             assert set(method.options) <= set(ShadowConfig().as_dict()), name
-            ms = method.maps(light, VIEW, BOUNDS, ShadowConfig(method="uniform" if name == "cube" else name, cascades=3))
-            assert len(ms) == {"cube": 6, "pssm": 3, "lispsm-pssm": 3}.get(name, 1), (kind, name)
+            cfg = ShadowConfig(method="uniform" if name == "cube" else name, cascades=3)
+            ms = method.maps(light, VIEW, BOUNDS, cfg, receivers_on_the_view_axis(VIEW) if method.receivers else None)
+            assert len(ms) == {"cube": 6, "pssm": 3, "lispsm-pssm": 3, "sdsm": 3, "lispsm-sdsm": 3}.get(name, 1), (kind, name)
             assert all(np.isfinite(s.texture_matrix).all() for s in ms.spaces)
 
 
