@@ -61,7 +61,7 @@ def print_views(data: dict) -> None:
         if "emitter" in light:
             e = light["emitter"]
             where.append(f"{e['triangles']} triangles, area {e['area']:.4g}, extent {e['extent']:.4g}")
-        maps = "; ".join(f"{name}: {m['count']} {m['select']}"
+        maps = "; ".join(f"{name}: " + (f"{m['count']} {m['select']}" if m.get("count") is not None else "not exported")
                          + (f" splits {_vec(m['splits'])}" if "splits" in m else "")
                          for name, m in light["shadow_maps"].items())
         table.add_row(f"{light['light']} {light['name']}", light["kind"], "\n".join(where), maps)

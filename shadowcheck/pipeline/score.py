@@ -180,10 +180,16 @@ def _provenance(info: TruthInfo) -> dict:
             "truth_key": info.key, "machine": machine(), "versions": package_versions()}
 
 
-def score_command(scene: Scene, sensor: int, view: View, light: Light, inputs: EngineInputs) -> str:
-    """The command that reproduces a score record."""
-    args = ["shadowcheck", "score", scene.path, "--sensor", str(sensor), "--light", str(light.index),
-            "--width", str(view.width), "--height", str(view.height), "--image", inputs.image]
+def score_command(scene_path: str, sensor: int, light_index: int, width: int | None, height: int | None,
+                  inputs: EngineInputs, *, extra: tuple[str, ...] = ()) -> str:
+    """The `shadowcheck score` command line that reproduces a run (extra: more flags, e.g.
+    the truth options or the scene's -D / -a)."""
+    args = ["shadowcheck", "score", str(scene_path), "--sensor", str(sensor), "--light", str(light_index)]
+    if width:
+        args += ["--width", str(width)]
+    if height:
+        args += ["--height", str(height)]
+    args += ["--image", str(inputs.image)]
     for flag, value in (("--channel", inputs.channel), ("--depth", inputs.depth), ("--depth-channel", inputs.depth_channel),
                         ("--ao", inputs.ao), ("--ao-channel", inputs.ao_channel)):
         if value is not None:
@@ -191,7 +197,7 @@ def score_command(scene: Scene, sensor: int, view: View, light: Light, inputs: E
     if inputs.depth:
         args += ["--depth-kind", inputs.depth_kind, "--depth-convention", inputs.depth_convention]
     args += ["--invert"] * inputs.invert + ["--flip-y"] * inputs.flip_y + ["--threshold", repr(float(inputs.threshold))]
-    return shlex.join(args)
+    return shlex.join([*args, *extra])
 
 
 @dataclass
@@ -210,6 +216,7 @@ class ScoreRun:
     pixel_images: dict
     soft: bool
     draw_light: Light
+    info: TruthInfo
     ao: dict | None = None
     warnings: list[str] = field(default_factory=list)
 
@@ -318,7 +325,8 @@ def run_score(scene: Scene, view: View, light: Light, inputs: EngineInputs, *, s
     record = {**header, "kind": "shadow", "source": "engine", "config": {"source": "engine image",
               "threshold": inputs.threshold, "invert": inputs.invert, "flip_y": inputs.flip_y},
               "engine": engine, "metrics": metrics, "registration": registration, "alignment": alignment, **extra,
-              **_provenance(info), "command": score_command(scene, sensor, view, light, inputs)}
+              **_provenance(info),
+              "command": score_command(scene.path, sensor, light.index, view.width, view.height, inputs)}
     ao = None
     if inputs.ao:
         ao_record, ao = _engine_ao(scene, view, truth_gb, inputs, ao_config or AOTruthConfig(), store, use_cache,
@@ -333,4 +341,4 @@ def run_score(scene: Scene, view: View, light: Light, inputs: EngineInputs, *, s
     warnings += score_warnings(scene, view, light, truth_gb, state, estimated, evaluated, **kwargs)
     record["warnings"] = list(warnings)
     return ScoreRun(scene, view, light, inputs, truth_gb, truth, raster, finite(record), pixel_images, soft,
-                    draw_light, ao, warnings)
+                    draw_light, info, ao, warnings)

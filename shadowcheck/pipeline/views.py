@@ -227,7 +227,16 @@ def light_export(scene: Scene, view: View, light: Light, config) -> dict:
     out["default_method"] = applicable_method(config.method, drawn.kind)
     methods = {}
     for name, method in METHODS.items():
-        if method.applies_to(drawn.kind):
+        if not method.applies_to(drawn.kind):
+            continue
+        if getattr(method, "technique", None) is not None:  # e.g. shadow volumes: no maps to export
+            methods[name] = {"select": "none", "count": 0, "maps": [],
+                             "note": f"drawn by the technique {method.technique}, without shadow maps"}
+        elif getattr(method, "receivers", False):  # SDSM: fitted to the raster's own G-buffer
+            methods[name] = {"select": "cascade", "count": None, "maps": None, "available": False,
+                             "note": "fits its cascades to the receivers of the raster's own G-buffer, which "
+                                     "`views` does not draw; `compare --method " + name + "` records what it fitted"}
+        else:
             methods[name] = map_export(scene, view, drawn, config.replace(method=name) if not method.sole else config)
     out["shadow_maps"] = methods
     return out

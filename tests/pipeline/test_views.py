@@ -118,8 +118,8 @@ def test_light_maps_are_the_raster_maps_in_world_coordinates(tmp_path):
     data = views_export(scene, [(0, view)], config)
     sun, spot = data["lights"]
     assert sun["kind"] == "directional" and spot["kind"] == "spot"
-    assert set(sun["shadow_maps"]) == {"uniform", "lispsm", "pssm", "lispsm-pssm"}
-    assert set(spot["shadow_maps"]) == {"uniform", "lispsm"}
+    assert {"uniform", "lispsm", "pssm", "lispsm-pssm"} <= set(sun["shadow_maps"])
+    assert {"uniform", "lispsm"} <= set(spot["shadow_maps"]) and "pssm" not in spot["shadow_maps"]
     assert np.allclose(spot["position"], FAR + [-3, 6, 2], atol=1e-9)
     pssm = sun["shadow_maps"]["pssm"]
     assert pssm["count"] == 3 and len(pssm["splits"]) == 4 and pssm["select"] == "cascade"
@@ -128,6 +128,8 @@ def test_light_maps_are_the_raster_maps_in_world_coordinates(tmp_path):
     points = rng.uniform(lo, hi, (50, 3))
     for light, entry in ((scene.lights[0], sun), (scene.lights[1], spot)):
         for method, exported in entry["shadow_maps"].items():
+            if not exported.get("maps"):  # not exported (fitted to the raster's G-buffer) or drawn without maps
+                continue
             ours = map_set(light, view, scene.bounds(), config.replace(method=method))
             assert exported["count"] == len(ours)
             for space, e in zip(ours.spaces, exported["maps"]):
