@@ -259,3 +259,104 @@ def glb_bytes(doc: dict, blob: bytes = b"") -> bytes:
         blob += b"\0" * (-len(blob) % 4)
         chunks += struct.pack("<II", len(blob), 0x004E4942) + blob
     return struct.pack("<III", 0x46546C67, 2, 12 + len(chunks)) + chunks
+
+
+# ----------------------------------------------------------------------------- alpha-mask fence
+# A 4 x 2 fence in the plane z = 0 (x in [-2, 2], y in [0, 2]) over a 10 x 10 ground, its
+# material alphaMode MASK with an 8 x 1 texture of alternating opaque / clear columns
+# (NEAREST, CLAMP_TO_EDGE): the fence is opaque where floor(8 u) is even, u = (x + 2) / 4.
+# Two more quads above it: alpha 0.3 from baseColorFactor (below the 0.5 cutoff: a hole
+# everywhere) and alpha 0.8 (opaque). The sun shines through the bars onto the ground.
+
+FENCE_COLUMNS = 8
+FENCE_X, FENCE_Y = (-2.0, 2.0), (0.0, 2.0)
+FENCE_SUN = (0.3, -1.0, 0.8)  # the sun's travel direction: the bars' shadows fall at z > 0, before the camera
+FENCE_EYE, FENCE_TARGET = (1.0, 3.5, 7.0), (0.0, 0.6, 0.5)
+CLEAR_QUAD_Y, SOLID_QUAD_Y = (2.2, 2.6), (2.8, 3.2)
+
+
+def fence_opaque(x) -> np.ndarray:
+    """Whether the fence is opaque at x (closed form of its texture)."""
+    u = (np.asarray(x, np.float64) - FENCE_X[0]) / (FENCE_X[1] - FENCE_X[0])
+    column = np.clip(np.floor(u * FENCE_COLUMNS), 0, FENCE_COLUMNS - 1)
+    return (column % 2) == 0
+
+
+def _png(alpha: np.ndarray) -> bytes:
+    import io
+
+    from PIL import Image
+
+    rgba = np.zeros(alpha.shape + (4,), np.uint8)
+    rgba[..., :3] = 200
+    rgba[..., 3] = alpha
+    out = io.BytesIO()
+    Image.fromarray(rgba, "RGBA").save(out, "PNG")
+    return out.getvalue()
+
+
+def mask_fence():
+    """(pygltflib.GLTF2, buffer bytes) of the fence scene; the PNG lives in a bufferView."""
+    import pygltflib as g
+
+    gltf = g.GLTF2(asset=g.Asset(version="2.0", generator="shadowcheck tests/gltf_scenes.py"))
+    gltf.extensionsUsed = ["KHR_lights_punctual"]
+    blob = _Blob(gltf)
+
+    def quad(x, y, z=0.0):
+        v = np.array([[x[0], y[1], z], [x[1], y[1], z], [x[1], y[0], z], [x[0], y[0], z]], np.float32)
+        uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], np.float32)  # glTF: v = 0 is the image's top row
+        return v, uv
+
+    prims = []
+    for (v, uv), material in ((quad(FENCE_X, FENCE_Y), 0), (quad(FENCE_X, CLEAR_QUAD_Y), 1),
+                              (quad(FENCE_X, SOLID_QUAD_Y), 2)):
+        attrs = g.Attributes(POSITION=blob.add(v, "VEC3", g.FLOAT), TEXCOORD_0=blob.add(uv, "VEC2", g.FLOAT))
+        prims.append(g.Primitive(attributes=attrs, indices=blob.add(np.array([0, 3, 2, 0, 2, 1], np.uint16),
+                                                                       "SCALAR", g.UNSIGNED_SHORT), material=material))
+    ground = g.Primitive(attributes=g.Attributes(POSITION=blob.add(GROUND_V, "VEC3", g.FLOAT)),
+                         indices=blob.add(GROUND_F.astype(np.uint16).ravel(), "SCALAR", g.UNSIGNED_SHORT))
+    alpha = np.where(np.arange(FENCE_COLUMNS) % 2 == 0, 255, 0).astype(np.uint8)[None, :]
+    png = _png(alpha)
+    while len(blob.data) % 4:
+        blob.data.append(0)
+    gltf.bufferViews.append(g.BufferView(buffer=0, byteOffset=len(blob.data), byteLength=len(png)))
+    blob.data += png
+    gltf.images = [g.Image(bufferView=len(gltf.bufferViews) - 1, mimeType="image/png")]
+    gltf.samplers = [g.Sampler(magFilter=9728, minFilter=9728, wrapS=33071, wrapT=33071)]
+    gltf.textures = [g.Texture(sampler=0, source=0)]
+    gltf.materials = [
+        g.Material(name="bars", alphaMode="MASK", alphaCutoff=0.5,
+                   pbrMetallicRoughness=g.PbrMetallicRoughness(baseColorTexture=g.TextureInfo(index=0))),
+        g.Material(name="clear", alphaMode="MASK",
+                   pbrMetallicRoughness=g.PbrMetallicRoughness(baseColorFactor=[1, 1, 1, 0.3])),
+        g.Material(name="solid", alphaMode="MASK",
+                   pbrMetallicRoughness=g.PbrMetallicRoughness(baseColorFactor=[1, 1, 1, 0.8])),
+    ]
+    gltf.meshes = [g.Mesh(name="ground", primitives=[ground]), g.Mesh(name="fence", primitives=prims)]
+    sun = np.asarray(FENCE_SUN) / np.linalg.norm(FENCE_SUN)
+    gltf.cameras = [g.Camera(type="perspective", perspective=g.Perspective(yfov=math.radians(45), aspectRatio=4 / 3,
+                                                                            znear=0.1, zfar=50.0))]
+    gltf.nodes = [
+        g.Node(name="ground", mesh=0),
+        g.Node(name="fence", mesh=1),
+        g.Node(name="cam", camera=0, translation=list(FENCE_EYE),
+               rotation=quaternion(look_rotation(FENCE_EYE, FENCE_TARGET))),
+        g.Node(name="sun_node", rotation=quaternion(look_rotation((0, 0, 0), sun, (0.0, 1.0, 0.0))),
+               extensions={"KHR_lights_punctual": {"light": 0}}),
+    ]
+    gltf.scenes = [g.Scene(nodes=[0, 1, 2, 3])]
+    gltf.scene = 0
+    gltf.extensions = {"KHR_lights_punctual": {"lights": [{"type": "directional", "name": "sun"}]}}
+    return gltf, bytes(blob.data)
+
+
+def write_fence(path) -> list[str]:
+    """Write the fence scene as a .glb (image in the BIN chunk)."""
+    import pygltflib as g
+
+    gltf, data = mask_fence()
+    gltf.buffers = [g.Buffer(byteLength=len(data))]
+    gltf.set_binary_blob(data)
+    gltf.save_binary(str(path))
+    return [str(path)]

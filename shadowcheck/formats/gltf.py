@@ -76,11 +76,13 @@ class GltfContent:
     """What a glTF file holds, in its own world coordinates (float64).
 
     shapes: (name, source, vertices (V, 3) float64, faces (F, 3) int64), one per primitive
-    placed by a node. views, lights: in world coordinates. files: every file hashed (the
+    placed by a node. surfaces: per shape, (uvs, Cutout) of an alphaMode MASK material, else
+    (None, None). views, lights: in world coordinates. files: every file hashed (the
     glTF itself first). content_hash: sha256 of their bytes.
     """
 
     shapes: list = field(default_factory=list)
+    surfaces: list = field(default_factory=list)  # per shape: (uvs (V, 2) or None, Cutout or None)
     views: list = field(default_factory=list)
     lights: list = field(default_factory=list)
     files: list = field(default_factory=list)
@@ -398,7 +400,9 @@ class _Reader:
         comps = (5126, 5120, 5121, 5122, 5123) if self.quantized else (5126, 5121, 5123)
         raw = self.accessor(index, where, types=("VEC2",), components=comps)
         acc = self.gltf.accessors[index]
-        return _to_float(raw, bool(acc.normalized) or raw.dtype.kind != "f" and not self.quantized)
+        if raw.dtype.kind != "f" and not self.quantized and not acc.normalized:
+            self.fail(f"accessors[{index}] ({where}): integer texture coordinates must be normalized")
+        return _to_float(raw, bool(acc.normalized))
 
     # -- the node hierarchy
 
@@ -520,6 +524,149 @@ class _Reader:
                 self.fail(f"{where}: non-finite vertex positions after nodes[{index}]'s transform")
             name = base if len(prims) == 1 else f"{base}#{k}"
             self.content.shapes.append((name, "gltf", v, faces))
+            self.content.surfaces.append(self._cutout(prim, where, len(local)))
+
+    # -- alpha masks
+
+    def _cutout(self, prim, where: str, vertices: int):
+        """(uvs, Cutout) of a primitive whose material is alphaMode MASK, else (None, None).
+
+        alpha = baseColorFactor[3] x the baseColorTexture's alpha at its TEXCOORD_n (glTF's
+        rule; linear, never sRGB); a hole where alpha < alphaCutoff (default 0.5). The
+        sampler's wrap (both axes alike) and magFilter (NEAREST or LINEAR) are the cut-out's;
+        KHR_texture_transform becomes its `to_uv`. OPAQUE and BLEND surfaces are opaque."""
+        from shadowcheck.model.scene import Cutout
+
+        if prim.material is None:
+            return None, None
+        self._item("materials", prim.material, f"{where}.material")
+        raw = self.raw["materials"][prim.material]
+        tag = f"materials[{prim.material}]"
+        if raw.get("alphaMode", "OPAQUE") not in ("OPAQUE", "MASK", "BLEND"):
+            self.fail(f"{tag}.alphaMode {raw.get('alphaMode')!r} (expected OPAQUE, MASK or BLEND)")
+        if raw.get("alphaMode") != "MASK":
+            return None, None
+        cutoff = raw.get("alphaCutoff", 0.5)
+        if not _is_number(cutoff) or not 0.0 <= cutoff < math.inf:
+            self.fail(f"{tag}.alphaCutoff {cutoff!r} is not a number >= 0")
+        pbr = raw.get("pbrMetallicRoughness", {})
+        factor = pbr.get("baseColorFactor", [1.0, 1.0, 1.0, 1.0])
+        if _numbers(factor, 4) is None or not all(0.0 <= f <= 1.0 for f in factor):
+            self.fail(f"{tag}.pbrMetallicRoughness.baseColorFactor is not 4 numbers in [0, 1]")
+        attrs = prim.attributes
+        color = getattr(attrs, "COLOR_0", None)
+        accessors = self._list("accessors")
+        if _is_int(color) and 0 <= color < len(accessors) and accessors[color].type == "VEC4":
+            self.fail(f"{where}.attributes.COLOR_0: vertex-colour alpha in an alphaMode MASK material is not supported")
+        info = pbr.get("baseColorTexture")
+        if info is None:
+            return None, Cutout(opacity=float(factor[3]), cutoff=float(cutoff), source=f"{tag} baseColorFactor")
+        itag = f"{tag}.pbrMetallicRoughness.baseColorTexture"
+        if not isinstance(info, dict):
+            self.fail(f"{itag} is not an object")
+        texcoord = info.get("texCoord", 0)
+        to_uv = np.eye(3)
+        transform = (info.get("extensions") or {}).get("KHR_texture_transform") if isinstance(
+            info.get("extensions"), dict) else None
+        if isinstance(transform, dict):
+            to_uv, texcoord = self._texture_transform(transform, f"{itag}.extensions.KHR_texture_transform", texcoord)
+        if not _is_int(texcoord) or texcoord < 0:
+            self.fail(f"{itag}.texCoord {texcoord!r} is not an index")
+        uv_index = getattr(attrs, f"TEXCOORD_{texcoord}", None)
+        if uv_index is None:
+            self.fail(f"{where}.attributes.TEXCOORD_{texcoord} missing (the alpha mask's texture reads it)")
+        uvs = self.texcoords(uv_index, f"{where}.attributes.TEXCOORD_{texcoord}")
+        if len(uvs) != vertices:
+            self.fail(f"accessors[{uv_index}] ({where}.attributes.TEXCOORD_{texcoord}): count {len(uvs)} is not the "
+                      f"vertex count {vertices}")
+        if not np.isfinite(uvs).all():
+            self.fail(f"accessors[{uv_index}] ({where}.attributes.TEXCOORD_{texcoord}): non-finite texture coordinates")
+        texture = self._item("textures", info.get("index"), f"{itag}.index")
+        ttag = f"textures[{info.get('index')}]"
+        wrap, filt = self._sampler(texture.sampler, f"{ttag}.sampler")
+        if texture.source is None:
+            self.fail(f"{ttag}.source missing (only PNG and JPEG images are read for alpha masks)")
+        alpha, name = self._image_alpha(texture.source, f"{ttag}.source")
+        opacity = (alpha * np.float32(factor[3])).astype(np.float32)
+        return uvs.astype(np.float32), Cutout(opacity=opacity, cutoff=float(cutoff), wrap=wrap, filter=filt,
+                                              to_uv=to_uv, source=name)
+
+    def _texture_transform(self, ext: dict, tag: str, texcoord):
+        """KHR_texture_transform as a (3, 3) uv matrix: translation x rotation x scale."""
+        offset = _numbers(ext.get("offset", [0.0, 0.0]), 2)
+        scale = _numbers(ext.get("scale", [1.0, 1.0]), 2)
+        rotation = ext.get("rotation", 0.0)
+        if offset is None or scale is None or not _is_number(rotation) or not (
+                np.isfinite(offset).all() and np.isfinite(scale).all() and math.isfinite(rotation)):
+            self.fail(f"{tag}: offset, rotation and scale must be finite numbers")
+        c, s_ = math.cos(rotation), math.sin(rotation)
+        t = np.array([[1, 0, offset[0]], [0, 1, offset[1]], [0, 0, 1.0]])
+        r = np.array([[c, s_, 0], [-s_, c, 0], [0, 0, 1.0]])
+        return t @ r @ np.diag([scale[0], scale[1], 1.0]), ext.get("texCoord", texcoord)
+
+    _WRAPS = {10497: "repeat", 33071: "clamp", 33648: "mirror"}
+
+    def _sampler(self, index, tag: str) -> tuple[str, str]:
+        if index is None:
+            return "repeat", "bilinear"  # glTF: no sampler = repeat, auto filtering
+        sampler = self._item("samplers", index, tag)
+        wrap_s = 10497 if sampler.wrapS is None else sampler.wrapS
+        wrap_t = 10497 if sampler.wrapT is None else sampler.wrapT
+        where = f"samplers[{index}]"
+        for key, value in (("wrapS", wrap_s), ("wrapT", wrap_t)):
+            if value not in self._WRAPS:
+                self.fail(f"{where}.{key} {value!r} (expected 10497 REPEAT, 33071 CLAMP_TO_EDGE or 33648 MIRRORED_REPEAT)")
+        if wrap_s != wrap_t:
+            self.fail(f"{where}: wrapS {wrap_s} and wrapT {wrap_t} differ (an alpha mask wraps both axes alike)")
+        mag = sampler.magFilter
+        if mag not in (None, 9728, 9729):
+            self.fail(f"{where}.magFilter {mag!r} (expected 9728 NEAREST or 9729 LINEAR)")
+        return self._WRAPS[wrap_s], "nearest" if mag == 9728 else "bilinear"
+
+    def _image_alpha(self, index, tag: str) -> tuple[np.ndarray, str]:
+        """(H, W) float32 alpha in [0, 1] of images[index] (PNG or JPEG; no alpha channel: 1)."""
+        import io
+
+        from PIL import Image, UnidentifiedImageError
+
+        image = self._item("images", index, tag)
+        where = f"images[{index}]"
+        if image.bufferView is not None:
+            data, _, _ = self._view_bytes(image.bufferView, f"{where}.bufferView")
+            name = f"{where} (bufferView {image.bufferView})"
+        elif isinstance(image.uri, str) and image.uri.startswith("data:"):
+            try:
+                data = base64.b64decode(image.uri.partition(",")[2], validate=True)
+            except (binascii.Error, ValueError):
+                self.fail(f"{where}.uri: damaged base64 data")
+            name = f"{where} (data URI)"
+        elif isinstance(image.uri, str):
+            name = urllib.parse.unquote(image.uri)
+            found = os.path.normpath(os.path.join(self.folder, name))
+            try:
+                with open(found, "rb") as fh:
+                    data = fh.read()
+            except OSError as exc:
+                self.fail(f"{where}.uri: alpha-mask image {name} cannot be read "
+                          f"({'not found' if isinstance(exc, FileNotFoundError) else exc.strerror or exc})")
+            self.content.files.append(found)
+        else:
+            self.fail(f"{where} has neither a uri nor a bufferView")
+        self.digest.update(f"image {index}\0".encode() + data)
+        try:
+            with Image.open(io.BytesIO(data)) as im:
+                if im.format not in ("PNG", "JPEG"):
+                    self.fail(f"{where}: {im.format} image (alpha masks read PNG and JPEG)")
+                if "A" in im.getbands():
+                    alpha = np.asarray(im.getchannel("A"), np.float64)
+                    top = 65535.0 if alpha.max(initial=0) > 255 else 255.0
+                elif im.mode == "P" and "transparency" in im.info:
+                    alpha, top = np.asarray(im.convert("RGBA").getchannel("A"), np.float64), 255.0
+                else:
+                    alpha, top = np.full((im.height, im.width), 1.0), 1.0
+        except (UnidentifiedImageError, OSError, ValueError) as exc:
+            self.fail(f"{where}: not a readable PNG or JPEG image ({exc})")
+        return (alpha / top).astype(np.float32), name
 
     # -- cameras
 

@@ -1117,17 +1117,21 @@ def check_reach(label: str, raw, origin, views, lights):
 def _load_gltf(path, name: str | None) -> tuple[Scene, LoadReport]:
     """A glTF scene (`shadowcheck.formats.gltf`, numpy only: no Mitsuba object is made),
     re-centred and checked exactly like an XML scene."""
+    from dataclasses import replace
+
     from shadowcheck.formats.gltf import read_gltf
 
     t0 = time.perf_counter()
     label = name or os.fspath(path)
     content = read_gltf(os.fspath(path), label)
     origin, meshes, dropped = recentre(label, content.shapes)
+    meshes = [replace(m, uvs=uvs, cutout=cutout) if cutout is not None else m
+              for m, (uvs, cutout) in zip(meshes, content.surfaces)]  # alphaMode MASK primitives
     views = [_shift_view(v, origin) for v in content.views]
     lights = [_shift_light(li, origin) for li in content.lights]
     check_reach(label, content.shapes, origin, views, lights)
     scene = Scene(path=label, meshes=tuple(meshes), views=tuple(views), lights=tuple(lights), origin=origin,
-                  content_hash=content.content_hash)
+                  content_hash=hash_with_cutouts(content.content_hash, meshes))
     return scene, LoadReport(tuple(dropped), tuple(content.files), time.perf_counter() - t0)
 
 

@@ -44,6 +44,8 @@ def test_bundled_scenes_are_what_the_script_writes(bundled):
     from pathlib import Path
 
     scenes = Path(__file__).resolve().parents[2] / "scenes"
+    gltf_scenes.write_fence(bundled / "fence.glb")
+    assert (scenes / "gltf_mask_fence.glb").read_bytes() == (bundled / "fence.glb").read_bytes()
     for name in ("gltf_spot_boxes.bin", "gltf_spot_boxes.glb"):
         ours = bundled / name.replace("gltf_spot_boxes", "boxes")
         assert (scenes / name).read_bytes() == ours.read_bytes(), name
@@ -302,3 +304,106 @@ def _write(tmp_path, name, data: bytes):
     path = tmp_path / name
     path.write_bytes(data)
     return path
+
+
+def _crossing(origins, direction, z=0.0):
+    """Where rays origins + t direction (t > 0) cross the plane z: (points, t)."""
+    t = (z - origins[:, 2]) / direction[..., 2]
+    return origins + t[:, None] * direction, t
+
+
+def _rect(points, x, y, margin):
+    return ((points[:, 0] > x[0] + margin) & (points[:, 0] < x[1] - margin)
+            & (points[:, 1] > y[0] + margin) & (points[:, 1] < y[1] - margin))
+
+
+def _near_edge(points, margin):
+    u = (points[:, 0] - gltf_scenes.FENCE_X[0]) / (gltf_scenes.FENCE_X[1] - gltf_scenes.FENCE_X[0])
+    f = u * gltf_scenes.FENCE_COLUMNS
+    near_bar = np.abs(f - np.round(f)) < margin * gltf_scenes.FENCE_COLUMNS / 4.0
+    near_rect = np.zeros(len(points), bool)
+    for x, y in ((gltf_scenes.FENCE_X, gltf_scenes.FENCE_Y), (gltf_scenes.FENCE_X, gltf_scenes.SOLID_QUAD_Y)):
+        inner, outer = _rect(points, x, y, margin), _rect(points, x, y, -margin)
+        near_rect |= outer & ~inner
+    return near_bar | near_rect
+
+
+def _blocked(points):
+    """The closed form: a crossing of the fence plane is opaque on a bar or the solid quad."""
+    on_fence = _rect(points, gltf_scenes.FENCE_X, gltf_scenes.FENCE_Y, 0.0) & gltf_scenes.fence_opaque(points[:, 0])
+    return on_fence | _rect(points, gltf_scenes.FENCE_X, gltf_scenes.SOLID_QUAD_Y, 0.0)
+
+
+@pytest.mark.slow
+def test_alpha_mask_truth_is_the_closed_form(tmp_path):
+    """alphaMode MASK through the truth: the camera sees the ground through the clear columns
+    and the clear quad (alpha 0.3 < 0.5), the bars and the solid quad (alpha 0.8) where they
+    are, and the sun's shadow on the ground is exactly the bars' (a ray to the sun crosses the
+    fence plane on an opaque column or the solid quad). Pixels within 1e-3 of a column or
+    quad edge are left out (the closed form is exact, the pixel is not)."""
+    scene_path = tmp_path / "fence.glb"
+    gltf_scenes.write_fence(scene_path)
+    out = tmp_path / "t.npz"
+    code, _, err = run(["truth", str(scene_path), "--width", "96", "--height", "72", "--reference",
+                        str(tmp_path / "ref"), "--out", str(out)])
+    assert code == 0, err
+    with np.load(out) as d:
+        sid, pos, state = d["shape_id"].ravel(), d["position"].reshape(-1, 3), d["state_0"].ravel()
+    eye = np.asarray(gltf_scenes.FENCE_EYE)
+    assert not (sid == 2).any()  # the clear quad is a hole everywhere
+    fence = sid == 1
+    assert fence.sum() > 200 and (sid == 3).sum() > 20
+    edge = _near_edge(pos, 1e-3)
+    assert gltf_scenes.fence_opaque(pos[fence & ~edge, 0]).all()  # only the bars are seen
+    ground = (sid == 0) & (pos[:, 2] < 0)  # ground behind the fence, seen through it or not
+    cross, _ = _crossing(np.broadcast_to(eye, pos[ground].shape), pos[ground] - eye)
+    ok = ~_near_edge(cross, 1e-3)
+    assert ok.sum() > 300
+    assert not _blocked(cross[ok]).any()  # every ground pixel behind it is seen through a hole
+    sun = np.asarray(gltf_scenes.FENCE_SUN) / np.linalg.norm(gltf_scenes.FENCE_SUN)
+    recv = (sid == 0) & (pos[:, 2] > 0) & np.isin(state, (3, 4))
+    cross, t = _crossing(pos[recv], np.broadcast_to(-sun, pos[recv].shape))
+    keep = ~_near_edge(cross, 1e-3) & (t > 0)
+    expect = np.where(_blocked(cross[keep]), 4, 3)
+    assert (expect == 4).sum() > 100 and (expect == 3).sum() > 100  # both bars' shadows and light between
+    np.testing.assert_array_equal(state[recv][keep], expect)
+
+
+def test_bad_masks_are_one_line(tmp_path):
+    gltf, data = gltf_scenes.mask_fence()
+    doc = json.loads(gltf.to_json())
+    import base64
+
+    doc["buffers"] = [{"byteLength": len(data), "uri": "data:application/octet-stream;base64,"
+                       + base64.b64encode(data).decode()}]
+    cases = {
+        "missing texcoord": (lambda d: d["meshes"][1]["primitives"][0]["attributes"].pop("TEXCOORD_0"),
+                             "meshes[1].primitives[0].attributes.TEXCOORD_0 missing"),
+        "wrap differs": (lambda d: d["samplers"][0].update(wrapT=10497), "samplers[0]: wrapS 33071 and wrapT 10497 differ"),
+        "image file": (lambda d: d["images"][0].update(uri="gone.png", bufferView=None),
+                       "images[0].uri: alpha-mask image gone.png cannot be read (not found)"),
+        "cutoff": (lambda d: d["materials"][0].update(alphaCutoff=-1), "materials[0].alphaCutoff -1"),
+        "not an image": (lambda d: d["images"][0].update(bufferView=0), "images[0]: not a readable PNG or JPEG"),
+    }
+    for name, (mutate, fragment) in cases.items():
+        case = json.loads(json.dumps(doc))
+        mutate(case)
+        path = write_json(tmp_path, case, "fence.gltf")
+        with pytest.raises(InputError) as info:
+            load_scene(path)
+        assert str(info.value).startswith(f"{path}: ") and fragment in str(info.value), (name, str(info.value))
+
+
+@pytest.mark.slow
+def test_alignment_on_the_alpha_mask_scene(tmp_path):
+    """The raster's depth and G-buffer passes discard the same holes the truth passes through."""
+    from pathlib import Path
+
+    scene = Path(__file__).resolve().parents[2] / "scenes" / "gltf_mask_fence.glb"
+    out = tmp_path / "r.json"
+    code, _, err = run(["compare", str(scene), "--width", "96", "--height", "72", "--reference",
+                        str(tmp_path / "ref"), "--json", str(out)])
+    assert code == 0, err
+    record = json.loads(out.read_text())
+    assert 1.0 - record["alignment"]["mismatch_fraction"] >= 0.999
+    assert record["metrics"]["evaluated_pixels"] > 1000
