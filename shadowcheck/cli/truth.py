@@ -29,7 +29,7 @@ from shadowcheck.model.options import AO_TRUTH_OPTIONS, AREA_TRUTH_OPTIONS, TRUT
               help="The file to write: .npz, or .exr for the same images as one multi-layer OpenEXR file.")
 def truth(scene, sensor, width, height, no_cache, reference_dir, ao_radius, ao_samples, ao_seed, light_samples,
           light_seed, light_target_stderr, out):
-    """Ray-trace the exact truth of one view (every light, and AO with --ao-radius) and write it as .npz.
+    """Ray-trace the exact truth of one view (every light, and AO with --ao-radius) and write it as .npz (or .exr).
 
     Hard lights get state_J and occluder_distance_J; area lights state_J (0 background,
     1 facing away, 3 lit, 4 umbra, 5 penumbra), visibility_J, visibility_stderr_J,
