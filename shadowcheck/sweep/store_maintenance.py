@@ -40,9 +40,9 @@ def bundled_scenes_dir() -> Path:
 
 
 def bundled_scenes() -> list[Path]:
-    """The scenes shipped with shadowcheck (scenes/*.xml of the source tree)."""
+    """The scenes shipped with shadowcheck (scenes/*.xml, *.gltf, *.glb of the source tree)."""
     d = bundled_scenes_dir()
-    return sorted(d.glob("*.xml")) if d.is_dir() else []
+    return sorted(p for pattern in ("*.xml", "*.gltf", "*.glb") for p in d.glob(pattern)) if d.is_dir() else []
 
 
 @dataclass

@@ -407,3 +407,12 @@ def test_alignment_on_the_alpha_mask_scene(tmp_path):
     record = json.loads(out.read_text())
     assert 1.0 - record["alignment"]["mismatch_fraction"] >= 0.999
     assert record["metrics"]["evaluated_pixels"] > 1000
+
+
+def test_bundled_gltf_scenes_are_bundled_scenes():
+    """`reference build` (no inputs) builds them and `reference prune` keeps their entries."""
+    from shadowcheck.sweep.store_maintenance import bundled_scenes
+
+    names = {p.name for p in bundled_scenes()}
+    assert {"gltf_spot_boxes.gltf", "gltf_spot_boxes.glb", "gltf_mask_fence.glb"} <= names
+    assert "spot_box_sphere.xml" in names

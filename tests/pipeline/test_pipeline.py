@@ -13,7 +13,7 @@ from shadowcheck.truth.loader import load_scene
 from shadowcheck.truth.trace import TruthScene
 
 ROOT = Path(__file__).resolve().parents[2]
-BUNDLED = sorted((ROOT / "scenes").glob("*.xml"))
+BUNDLED = sorted(p for pattern in ("*.xml", "*.gltf", "*.glb") for p in (ROOT / "scenes").glob(pattern))
 ALIGN_MIN_AGREEMENT = 0.999  # design invariant 2: shape ids agree on >= 99.9% of pixels
 ALIGN_DEPTH_REL = 1e-4  # ... and depth to 1e-4 relative where they agree
 SIZE = (256, 192)
