@@ -1,0 +1,227 @@
+"""Shadow volumes (`--method shadow-volume`, raster/techniques/volumes.py, volumes/geometry.py).
+
+- the edge adjacency of closed, open, reversed and non-manifold meshes, and the silhouette
+  of a cube, against hand-counted edges;
+- the analytic box-on-plane scene (tests/synthetic_scenes.py: float64 ray/box tests, no
+  renderer): every unambiguous pixel right for a spot, a directional and a point light,
+  with the camera outside and inside the box's shadow volume (z-fail);
+- open and non-manifold casters (an open box seen from above, a single-sided quad wound
+  both ways, three fins on one edge) against the ray-traced truth;
+- every bundled hard-light scene against the ray-traced truth: agreement on at least
+  AGREEMENT of the evaluated pixels, and every disagreement on a silhouette edge's
+  footprint (tests/raster/volume_footprint.py, computed independently) within
+  BOUNDARY_PX of the boundary; a disagreement elsewhere fails, naming the pixels.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from shadowcheck.catalogue import ShadowConfig
+from shadowcheck.errors import InputError
+from shadowcheck.model.buffers import LIT, SHADOWED
+from shadowcheck.model.scene import Light, Mesh, Scene
+from shadowcheck.raster.gbuffer import RasterScene
+from shadowcheck.volumes.geometry import inside, light_volumes, mesh_edges, winding_number
+
+from synthetic_scenes import (BOUNDARY_MARGIN, POINT, SPOT, SUN, analytic_states, box_mesh, box_scene,
+                              perspective_view, plane_mesh)
+from volume_footprint import boundary_offsets, on_footprint, silhouette_edges
+
+ROOT = Path(__file__).resolve().parents[2]
+VOLUMES = ShadowConfig(method="shadow-volume")
+
+#: fraction of the evaluated pixels on which volumes and truth must agree (issue 18) ...
+AGREEMENT = 0.9995
+#: ... except on lispsm_boards.xml, whose 60 boards each carry a shadow edge: at 160x120
+#: 9 of its 5 397 evaluated pixels (0.17 %) lie within 0.03 px of a boundary and go either
+#: way (measured; the fraction does not fall with the film: farther boards come into view).
+AGREEMENT_BY_SCENE = {"lispsm_boards": 0.998}
+#: a disagreement's pixel centre lies within this many pixels of the shadow boundary
+#: (rasterization rules and fixed-point edge equations; measured at most 0.03)
+BOUNDARY_PX = 0.1
+#: at most this fraction of a sample of calm lit pixels may lie on the footprint (it is not everything)
+CALM_ON_FOOTPRINT = 0.25
+W, H = 160, 120
+
+def cube(shape_id=0, flip=False, drop=()):
+    """The cube [-1, 1]^3, wound outward (inward with flip), without the triangles `drop`.
+    (synthetic_scenes.box_mesh winds some faces inward: the renderers do not care, the
+    adjacency does: it reports those edges as non-manifold.)"""
+    m = box_mesh(shape_id, lo=np.array([-1.0, -1.0, -1.0]), hi=np.array([1.0, 1.0, 1.0]))
+    v = m.vertices.astype(np.float64)
+    t = v[m.faces]
+    outward = np.einsum("ij,ij->i", np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), t.mean(axis=1)) > 0
+    faces = np.where(outward[:, None] != flip, m.faces, m.faces[:, ::-1])
+    return Mesh("cube", shape_id, m.vertices, np.delete(faces, list(drop), axis=0).astype(np.int32), "cube")
+
+
+# --- adjacency and silhouettes (numpy) ----------------------------------------------------
+
+
+def test_edge_adjacency_of_closed_open_reversed_and_nonmanifold_meshes():
+    closed = mesh_edges(cube())
+    assert closed.closed and len(closed.triangles) == 12 and len(closed.edges) == 18  # 12 sides + 6 diagonals
+    assert closed.orientation == 1 and mesh_edges(cube(flip=True)).orientation == -1
+    top = [i for i, f in enumerate(cube().faces) if np.all(cube().vertices[f][:, 1] > 0)]  # the +y face: 2 triangles
+    open_box = mesh_edges(cube(drop=top))
+    assert not open_box.closed and open_box.open_edges == 4 and open_box.nonmanifold_edges == 0
+    quad = mesh_edges(plane_mesh())
+    assert not quad.closed and quad.open_edges == 4 and len(quad.edges) == 5
+    # three fins on the edge (0,0,0)-(0,0,1): one edge used three times
+    v = np.array([[0, 0, 0], [0, 0, 1], [1, 0, 0], [0, 1, 0], [-1, -1, 0]], np.float32)
+    fins = mesh_edges(Mesh("fins", 0, v, np.array([[0, 1, 2], [0, 1, 3], [0, 1, 4]], np.int32), "ply"))
+    assert fins.nonmanifold_edges == 1 and fins.open_edges == 6
+    # the same cube with duplicated corners (one vertex per face corner, as Mitsuba's cube) welds shut
+    m = cube()
+    split = Mesh("split", 0, m.vertices[m.faces].reshape(-1, 3), np.arange(36, dtype=np.int32).reshape(12, 3), "cube")
+    assert mesh_edges(split).closed and len(mesh_edges(split).edges) == 18
+
+
+def test_winding_number_inside_and_outside_a_closed_mesh():
+    for flip in (False, True):
+        edges = mesh_edges(cube(flip=flip))
+        assert winding_number(edges, [0.2, -0.3, 0.5]) == pytest.approx(1.0, abs=1e-9)
+        assert winding_number(edges, [3.0, 0.0, 0.0]) == pytest.approx(0.0, abs=1e-9)
+        assert inside(edges, [0.9, 0.9, 0.9]) and not inside(edges, [1.1, 0, 0]) and not inside(edges, None)
+
+
+def test_silhouette_of_a_cube():
+    edges = [mesh_edges(cube())]
+    eye = np.array([0.0, 0.0, 10.0])
+    # directional light along the diagonal: three faces lit, the silhouette a hexagon of 6 edges, no far caps
+    sun = Light(0, "sun", "directional", direction=np.array([-1.0, -1.0, -1.0]) / np.sqrt(3))
+    faces = light_volumes(edges, sun, eye)
+    assert (faces.silhouette_edges, faces.extruded_triangles, faces.cap_triangles) == (6, 6, 6)
+    # a point light above the top face: the 4 top edges, a quad (2 triangles) each, 10 dark triangles, near + far caps
+    bulb = Light(0, "bulb", "point", position=np.array([0.0, 5.0, 0.0]))
+    faces = light_volumes(edges, bulb, eye)
+    assert (faces.silhouette_edges, faces.extruded_triangles, faces.cap_triangles) == (4, 8, 20)
+    assert faces.per_triangle_meshes == ()
+    # the light inside the cube: per-triangle volumes (every triangle, 12 near + 12 far caps, the 18 edges cancel
+    # except where a fold seen from the light adds up: none for a convex cube around the light)
+    faces = light_volumes(edges, Light(0, "bulb", "point", position=np.zeros(3)), eye)
+    assert faces.per_triangle_meshes == ("cube",) and faces.cap_triangles == 24 and faces.silhouette_edges == 0
+    # an open quad: every edge is a silhouette edge
+    faces = light_volumes([mesh_edges(plane_mesh())], bulb, eye)
+    assert faces.silhouette_edges == 4 and faces.per_triangle_meshes == ("plane",)
+
+
+# --- analytic scene --------------------------------------------------------------------------
+
+#: the camera inside the box's volume for the sun: the segment from it towards the sun enters the box
+INSIDE_SUN = (np.array([-0.7, 0.3, 0.15]), np.array([-3.0, 0.0, 1.5]))
+
+
+@pytest.mark.parametrize("light, where", [(SPOT, "outside"), (SUN, "outside"), (POINT, "outside"), (SUN, "inside")],
+                         ids=["spot", "directional", "point", "directional-camera-inside"])
+def test_every_unambiguous_pixel_of_the_box_scene(gl, light, where):
+    if where == "inside":
+        eye, target = INSIDE_SUN
+        seg = np.linspace(0, 1.0, 50)[:, None] * (-SUN.direction)[None, :] + eye
+        assert np.any(np.all((seg > [-0.5, 0, -0.5]) & (seg < [0.5, 1, 0.5]), axis=1))  # the eye is in the box's shadow
+        view = perspective_view(W, H, eye=tuple(eye), target=tuple(target), fov=70.0)
+    else:
+        view = perspective_view(W, H)
+    with RasterScene(gl, box_scene(view)) as rs:
+        sr = rs.shadow(view, light, VOLUMES)
+    state, sure = analytic_states(sr.gbuffer, light, BOUNDARY_MARGIN)
+    decided = sure & ((state == LIT) | (state == SHADOWED))
+    assert (state[decided] == SHADOWED).sum() > 50 and (state[decided] == LIT).sum() > 50
+    wrong = np.argwhere(decided & (sr.state != state))
+    assert len(wrong) == 0, f"{len(wrong)} wrong pixels, e.g. {wrong[:10].tolist()}"
+    assert sr.cost["negative_count_pixels"] == 0 and sr.cost["silhouette_edges"] > 0
+    assert set(sr.timings) == {"gbuffer", "silhouette", "volumes"}
+    assert np.isnan(sr.bias).all() and (sr.map_index == -1).all()
+
+
+def test_volumes_refuse_a_filter_and_an_orthographic_camera(gl):
+    view = perspective_view(32, 24)
+    with RasterScene(gl, box_scene(view)) as rs:
+        with pytest.raises(InputError, match=r"^--filter pcf: --method shadow-volume draws its own hard shadows"):
+            rs.shadow(view, SPOT, ShadowConfig(method="shadow-volume", filter="pcf"))
+        from dataclasses import replace
+
+        with pytest.raises(InputError, match="perspective cameras only"):
+            rs.shadow(replace(view, kind="orthographic"), SPOT, VOLUMES)
+
+
+# --- against the truth -------------------------------------------------------------------------
+
+
+def compare_with_truth(scene, view, light, gl, name):
+    """(agreement, evaluated, disagreements) of volumes against the ray-traced truth; fails on
+    a disagreement off the silhouette footprint or farther than BOUNDARY_PX from the boundary."""
+    from shadowcheck.pipeline.shadow import shadow_truth
+
+    truth_gb, truth, _ = shadow_truth(scene, view, light, store=None)
+    with RasterScene(gl, scene) as rs:
+        sr = rs.shadow(view, light, VOLUMES)
+    assert sr.cost["negative_count_pixels"] == 0, name
+    ev = ((truth.state == LIT) | (truth.state == SHADOWED)) & (truth_gb.shape_id == sr.gbuffer.shape_id) \
+        & np.isfinite(sr.visibility)
+    wrong = np.argwhere(ev & ((truth.state == LIT) != (sr.state == LIT)))
+    edges = silhouette_edges(scene, light)
+    foot = on_footprint(sr.gbuffer, edges, light, wrong)
+    assert foot.all(), f"{name}: disagreements off every silhouette footprint at (row, col) {wrong[~foot].tolist()}"
+    offsets = boundary_offsets(sr.gbuffer, edges, light, wrong)
+    far = offsets > BOUNDARY_PX
+    assert not far.any(), f"{name}: disagreements {offsets[far]} px from the boundary at {wrong[far].tolist()}"
+    # the footprint is narrow: most pixels whose 5 x 5 neighbourhood the truth calls all lit are off it (those
+    # on it lie near a silhouette edge's own image, e.g. a box's base on the ground, or a swept surface's end)
+    pad = np.pad(np.where(ev, truth.state, 0).astype(int), 2)
+    calm = ev & (np.lib.stride_tricks.sliding_window_view(pad, (5, 5)) == LIT).all(axis=(2, 3))
+    sample = np.argwhere(calm)[:: max(1, int(calm.sum()) // 40)]
+    if len(sample) >= 10:
+        assert on_footprint(sr.gbuffer, edges, light, sample).mean() <= CALM_ON_FOOTPRINT, name
+    n = int(ev.sum())
+    assert n > 1000, name
+    return 1.0 - len(wrong) / n, n, len(wrong)
+
+
+BUNDLED = [p.stem for p in sorted((ROOT / "scenes").glob("*.xml"))]
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_bundled_hard_light_scenes_agree_with_the_truth(gl, name):
+    from shadowcheck.truth.loader import load_scene
+    from shadowcheck.pipeline.shadow import select
+
+    scene = load_scene(str(ROOT / "scenes" / f"{name}.xml"))
+    lights = [light for light in scene.lights if light.kind in ("point", "spot", "directional")]
+    if not lights:
+        pytest.skip(f"{name}: no point, spot or directional light")
+    if any(getattr(m, "cutout", None) is not None for m in scene.meshes):  # holes: refused, one clear line
+        view, light = select(scene, 0, lights[0].index, 32, 24)
+        with RasterScene(gl, scene) as rs, pytest.raises(InputError, match="cut-out .* shadow volumes cannot draw holes"):
+            rs.shadow(view, light, VOLUMES)
+        return
+    open_meshes = [e.name for e in map(mesh_edges, scene.meshes) if len(e.triangles) and not e.closed]
+    for light in lights:
+        view, light = select(scene, 0, light.index, W, H)
+        agreement, n, k = compare_with_truth(scene, view, light, gl, f"{name} light {light.index}")
+        bound = AGREEMENT_BY_SCENE.get(name, AGREEMENT)
+        assert agreement >= bound, f"{name} light {light.index}: {k} of {n} disagree (open meshes: {open_meshes})"
+
+
+def test_open_reversed_and_nonmanifold_casters_agree_with_the_truth(gl):
+    """An open box seen from above (its inside lit through the opening), a single-sided quad
+    wound both ways, three fins on one edge: per-triangle volumes, against the truth."""
+    top = [i for i, f in enumerate(cube().faces) if np.all(cube().vertices[f][:, 1] > 0)]
+    box = cube(1, drop=top)
+    box = Mesh("open_box", 1, box.vertices * np.float32(0.5) + np.float32([-1.2, 0.5, 0.0]), box.faces, "ply")
+    quad = plane_mesh(2, half=0.4)
+    quad_up = Mesh("quad", 2, quad.vertices + np.float32([1.0, 1.2, -0.8]), quad.faces, "ply")
+    quad_down = Mesh("quad_flipped", 3, quad.vertices + np.float32([1.0, 0.8, 1.0]), quad.faces[:, ::-1].copy(), "ply")
+    v = np.array([[0, 0.4, 0], [0, 0.4, 0.8], [0.5, 0.4, 0], [0, 0.9, 0], [-0.4, 0.1, 0]], np.float32)
+    fins = Mesh("fins", 4, v + np.float32([0.0, 0.0, 0.8]), np.array([[0, 1, 2], [0, 1, 3], [0, 1, 4]], np.int32), "ply")
+    view = perspective_view(W, H, eye=(0.5, 7.0, 4.0))
+    scene = Scene("open-casters", (plane_mesh(), box, quad_up, quad_down, fins), (view,), (SPOT, SUN, POINT))
+    edges = {m.name: mesh_edges(m) for m in scene.meshes}
+    assert not any(e.closed for e in edges.values()) and edges["fins"].nonmanifold_edges == 1
+    for light in scene.lights:
+        agreement, n, k = compare_with_truth(scene, view, light, gl, f"open casters, {light.kind}")
+        assert agreement >= 0.999, f"{light.kind}: {k} of {n} disagree"
