@@ -14,6 +14,7 @@ from shadowcheck.model.buffers import GBuffer, ShadowRaster
 from shadowcheck.model.camera import eye_depth, gl_projection_matrix, gl_view_matrix
 from shadowcheck.model.scene import Light, Scene, View
 from shadowcheck.raster.context import GL
+from shadowcheck.raster.cutouts import CutoutTable, bind as bind_cutout_textures
 from shadowcheck.raster.glsl import shader_source
 from shadowcheck.raster.readback import read_texture
 from shadowcheck.raster.shadows import ShadowRenderer
@@ -63,6 +64,13 @@ class RasterScene:
         verts["normal"] = np.repeat(flat_normals(tris), 3, axis=0).astype(np.float32)
         verts["shape"] = np.repeat(ids.astype(np.int32), 3)
         self._vbo = gl.track(gl.ctx.buffer(verts.tobytes())) if len(verts) else None
+        #: cut-out surfaces (raster/cutouts.py): None when the scene has none, and the passes draw as before
+        self.cutouts = CutoutTable.build(scene) if len(verts) else None
+        self._cut_vbo = self._cut_scratch = None
+        self._cut_textures: list = []
+        if self.cutouts is not None:
+            self._cut_vbo = gl.track(gl.ctx.buffer(self.cutouts.vertices().tobytes()))
+            self._cut_textures = self.cutouts.upload(gl)
         self._scratch = None  # reused vertex buffer for per-call extra triangles (float64-clipped pieces)
         self._scratch_vaos: dict = {}
 
@@ -76,7 +84,10 @@ class RasterScene:
 
     def release(self) -> None:
         """Release every GL object this scene created (idempotent)."""
-        self.gl.release(*self._scratch_vaos.values(), *self._vaos.values(), *self._programs.values(), self._scratch, self._vbo)
+        self.gl.release(*self._scratch_vaos.values(), *self._vaos.values(), *self._programs.values(), self._scratch, self._vbo,
+                        self._cut_scratch, self._cut_vbo, *self._cut_textures)
+        self._cut_scratch = self._cut_vbo = None
+        self._cut_textures = []
         self._scratch_vaos.clear()
         self._vaos.clear()
         self._programs.clear()
@@ -93,6 +104,22 @@ class RasterScene:
             )
         return self._programs[key]
 
+    @property
+    def geometry_defines(self) -> dict | None:
+        """The #defines of the passes that draw the scene's triangles (G-buffer, depth):
+        CUTOUT when it has cut-out surfaces."""
+        return {"CUTOUT": None} if self.cutouts is not None else None
+
+    def bind_cutouts(self, program) -> None:
+        """Bind the cut-out tables for a CUTOUT program (units 0-2); nothing without cut-outs."""
+        if self.cutouts is not None:
+            bind_cutout_textures(self.gl.ctx, program, self._cut_textures, 0)
+
+    def _with_cutouts(self, buffers: list) -> list:
+        if self._cut_vbo is not None:
+            buffers.append((self._cut_vbo, "2f 1i", "in_uv", "in_cut"))
+        return buffers
+
     def vertex_array(self, program, layout: str):
         """The scene's VAO for a program. layout 'gbuffer' binds position, normal and
         shape; 'depth' binds position and shape; 'none' binds nothing (gl_VertexID)."""
@@ -104,9 +131,9 @@ class RasterScene:
             elif self._vbo is None:
                 vao = None
             elif layout == "gbuffer":
-                vao = ctx.vertex_array(program, [(self._vbo, "3f 3f 1i", "in_position", "in_normal", "in_shape")])
+                vao = ctx.vertex_array(program, self._with_cutouts([(self._vbo, "3f 3f 1i", "in_position", "in_normal", "in_shape")]))
             else:
-                vao = ctx.vertex_array(program, [(self._vbo, "3f 12x 1i", "in_position", "in_shape")])
+                vao = ctx.vertex_array(program, self._with_cutouts([(self._vbo, "3f 12x 1i", "in_position", "in_shape")]))
             self._vaos[key] = self.gl.track(vao) if vao is not None else None
         return self._vaos[key]
 
@@ -115,13 +142,15 @@ class RasterScene:
         index_buffer holds int32 vertex indices (3 per triangle). The caller owns
         (and releases) the VAO."""
         return self.gl.ctx.vertex_array(
-            program, [(self._vbo, "3f 12x 1i", "in_position", "in_shape")], index_buffer=index_buffer, index_element_size=4
+            program, self._with_cutouts([(self._vbo, "3f 12x 1i", "in_position", "in_shape")]), index_buffer=index_buffer,
+            index_element_size=4
         )
 
-    def scratch_vertex_array(self, program, positions: np.ndarray, shape_ids: np.ndarray):
+    def scratch_vertex_array(self, program, positions: np.ndarray, shape_ids: np.ndarray, cut_vertices=None):
         """A 'depth'-layout VAO over the scene's scratch buffer, filled with extra
         triangles: positions (3 M, 3) float32 corners, shape_ids (3 M,) int32 (one per
-        corner). Buffer and VAO are kept and reused by later calls (a new VAO per call
+        corner), and in a scene with cut-outs their (uv, slot) records `cut_vertices`
+        (`CutoutTable.vertices` of the pieces). Buffer and VAO are kept and reused by later calls (a new VAO per call
         costs software GL a new vertex-fetch variant per draw); they are released with
         the scene."""
         vertices = np.zeros(len(positions), VERTEX_DTYPE)
@@ -133,11 +162,18 @@ class RasterScene:
             self._scratch_vaos.clear()
             self._scratch = self.gl.track(self.gl.ctx.buffer(reserve=max(len(data), 4096)))
         self._scratch.write(data)
+        buffers = [(self._scratch, "3f 12x 1i", "in_position", "in_shape")]
+        if self.cutouts is not None:
+            cut = cut_vertices.tobytes()
+            if self._cut_scratch is None or self._cut_scratch.size < len(cut):
+                self.gl.release(*self._scratch_vaos.values(), self._cut_scratch)
+                self._scratch_vaos.clear()
+                self._cut_scratch = self.gl.track(self.gl.ctx.buffer(reserve=max(len(cut), 4096)))
+            self._cut_scratch.write(cut)
+            buffers.append((self._cut_scratch, "2f 1i", "in_uv", "in_cut"))
         key = id(program)
         if key not in self._scratch_vaos:
-            self._scratch_vaos[key] = self.gl.track(
-                self.gl.ctx.vertex_array(program, [(self._scratch, "3f 12x 1i", "in_position", "in_shape")])
-            )
+            self._scratch_vaos[key] = self.gl.track(self.gl.ctx.vertex_array(program, buffers))
         return self._scratch_vaos[key]
 
     # --- passes --------------------------------------------------------------------------
@@ -155,7 +191,7 @@ class RasterScene:
         gl, ctx = self.gl, self.gl.ctx
         w, h = view.width, view.height
         view_proj = gl_projection_matrix(view) @ gl_view_matrix(view)  # float64, rounded once below
-        prog = self.program("gbuffer_vs.glsl", "gbuffer_fs.glsl")
+        prog = self.program("gbuffer_vs.glsl", "gbuffer_fs.glsl", self.geometry_defines)
         vao = self.vertex_array(prog, "gbuffer")
         with gl.scope() as own:
             pos_t = own(ctx.texture((w, h), 4, dtype="f4"))
@@ -175,6 +211,7 @@ class RasterScene:
                 fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)  # all-zero bits: ids 0 = background
                 if vao is not None:
                     prog["u_view_proj"].write(gl_matrix(view_proj))
+                    self.bind_cutouts(prog)
                     vao.render(moderngl.TRIANGLES)
             pos = read_texture(pos_t)
             nrm = read_texture(nrm_t)

@@ -246,8 +246,12 @@ def draw_plans(rs, own, prog, spaces) -> list:
     pieces from the scene's scratch buffer (all maps' pieces in one upload)."""
     ctx = rs.gl.ctx
     plans, positions, shape_ids, offset = [], [], [], 0
+    cut = getattr(rs, "cutouts", None)
+    cut_records = []  # a scene with cut-outs: the pieces' (uv, slot), from their source triangles
     for space in spaces:
-        keep, fans = clip_large_triangles(rs.corners, rs.shape_ids, space, rs.bounding_spheres)
+        # with cut-outs the pieces carry their source triangle's index instead of its shape id
+        ids_in = rs.shape_ids if cut is None else np.arange(len(rs.shape_ids), dtype=np.int32)
+        keep, fans = clip_large_triangles(rs.corners, ids_in, space, rs.bounding_spheres)
         if keep is None:
             plans.append(None)
             continue
@@ -262,6 +266,9 @@ def draw_plans(rs, own, prog, spaces) -> list:
             ibo = own(ctx.buffer((3 * kept[:, None] + np.arange(3)).astype(np.int32).tobytes()))
             draws.append((own(rs.depth_subset_array(prog, ibo)), 0, 3 * len(kept)))
         corners, ids = fans
+        if len(corners) and cut is not None:
+            cut_records.append(cut.vertices(ids, corners, rs.corners))
+            ids = rs.shape_ids[ids]
         if len(corners):
             positions.append(corners.reshape(-1, 3))
             shape_ids.append(np.repeat(ids, 3))
@@ -269,7 +276,8 @@ def draw_plans(rs, own, prog, spaces) -> list:
             offset += 3 * len(corners)
         plans.append(draws)
     if positions:
-        scratch = rs.scratch_vertex_array(prog, np.concatenate(positions), np.concatenate(shape_ids))
+        extra = (np.concatenate(cut_records),) if cut is not None else ()
+        scratch = rs.scratch_vertex_array(prog, np.concatenate(positions), np.concatenate(shape_ids), *extra)
         plans = [None if p is None else [(scratch if v == "scratch" else v, a, c) for v, a, c in p] for p in plans]
     return plans
 
@@ -286,7 +294,7 @@ def render_depth_atlas(rs, own, maps: MapSet, tiles, size, config, timings: dict
     shape_t = own(ctx.texture(size, 1, dtype="i4"))
     shape_t.filter = (moderngl.NEAREST, moderngl.NEAREST)
     fbo = own(ctx.framebuffer([shape_t], depth_t))
-    prog = rs.program("depth_vs.glsl", "depth_fs.glsl")
+    prog = rs.program("depth_vs.glsl", "depth_fs.glsl", getattr(rs, "geometry_defines", None))
     vao = rs.vertex_array(prog, "depth")
     # Float64 clipping of the triangles GL would clip badly, and the draws that
     # replace them: prepared before the timed pass (a validator's aid, not part of
@@ -296,6 +304,8 @@ def render_depth_atlas(rs, own, maps: MapSet, tiles, size, config, timings: dict
     ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
     ctx.enable(moderngl.DEPTH_TEST)
     ctx.depth_func = "<"
+    if getattr(rs, "cutouts", None) is not None:
+        rs.bind_cutouts(prog)  # the alpha test's tables (variant CUTOUT)
     with gl.measure(timings, "shadow"):
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         ctx.polygon_offset = (config.bias_slope, config.bias_constant)
