@@ -9,8 +9,9 @@ Per frame f (its view from `path_file.CameraPath.views`):
 2. raster: the technique on the frame's own G-buffer, scored with
    `shadow.result_record` (the frame's metrics, texel utilisation and seams included);
 3. the technique at the flicker points: the same maps of frame f (fitted to frame f's
-   view) looked up at the reference frame's visible surface points (frame 0's truth
-   G-buffer, lit or shadowed there), passed to the technique as its receivers; a point
+   view, drawn once) looked up at the reference frame's visible surface points (frame
+   0's truth G-buffer, lit or shadowed there) by a second resolve pass
+   (`techniques.base.Lookup`); a point
    frame f does not see (`flicker.visible_in` against its truth depth) is skipped there
    and counted.
 
@@ -92,6 +93,8 @@ def run_path(scene: Scene, base_view: View, light: Light, config: ShadowConfig, 
     a non-perspective sensor is an InputError before anything is traced."""
     from shadowcheck.raster.context import gl_context  # moderngl: only where a raster is drawn
     from shadowcheck.raster.gbuffer import RasterScene
+    from shadowcheck.raster.shadows import ShadowRenderer
+    from shadowcheck.raster.techniques.base import Lookup
 
     if light.kind == "area":
         raise InputError(f"{path.path}: camera paths take point, spot and directional lights (light {light.index} "
@@ -108,31 +111,31 @@ def run_path(scene: Scene, base_view: View, light: Light, config: ShadowConfig, 
     truth_s, raster_s, cached = 0.0, 0.0, True
     points = ref_gb = positions = None
     with RasterScene(gl, scene) as rs:
+        renderer = ShadowRenderer(rs)
         for f, view in enumerate(views):
             truth_gb, truth_light, info = shadow_truth(scene, view, light, store=store, use_cache=use_cache)
             if info.warning:
                 warnings.append(f"frame {f}: {info.warning}")
-            raster = rs.shadow(view, light, config)
-            record, _ = result_record(scene, sensor, view, light, config, truth_gb, truth_light, raster, info)
-            warnings += [f"frame {f}: {w}" for w in coverage_warnings(scene, truth_gb, truth_light, raster)]
             if points is None:  # the reference frame: its visible, lit or shadowed surface points
                 points = flicker_points(truth_gb, truth_light)
                 ref_gb = point_gbuffer(truth_gb, points)
                 positions = truth_gb.position[points].astype(np.float64)
-            at_points = rs.shadow(view, light, config, ref_gb)
+            at_points = Lookup(ref_gb)  # the same maps (one shadow pass), looked up at the fixed points
+            raster = renderer.shadow(view, light, config, lookups=[at_points])
+            record, _ = result_record(scene, sensor, view, light, config, truth_gb, truth_light, raster, info)
+            warnings += [f"frame {f}: {w}" for w in coverage_warnings(scene, truth_gb, truth_light, raster)]
             seen = visible_in(view, truth_gb.depth, positions)
             v = at_points.visibility[points].astype(np.float64)
             values.append(np.where(seen, v, np.nan))
             truth_s += info.seconds
             cached &= info.cached
-            frame_raster_s = float(sum(raster.timings.values())) + float(sum(at_points.timings.values()))
-            raster_s += frame_raster_s
+            raster_s += float(sum(raster.timings.values())) + at_points.seconds
             frames.append({**frame_summary(path, f), **{k: record[k] for k in FRAME_KEYS},
                            "texel_utilisation": record["shadow_maps"]["texel_utilisation"],
                            "flicker_points_visible": int(seen.sum()), "flicker_points_hidden": int((~seen).sum()),
                            "timing": {"truth_s": info.seconds, "truth_cached": info.cached,
                                       "raster_s": float(sum(raster.timings.values())),
-                                      "flicker_raster_s": float(sum(at_points.timings.values()))}})
+                                      "flicker_raster_s": at_points.seconds}})
             if keep_frames:
                 kept.append((truth_gb, truth_light, raster))
             device, timer = raster.device, raster.timer

@@ -9,6 +9,7 @@ from shadowcheck.errors import InputError
 from shadowcheck.model.buffers import GBuffer, ShadowRaster
 from shadowcheck.model.scene import Light, View
 from shadowcheck.raster.techniques import technique_for
+from shadowcheck.raster.techniques.base import ShadowMapTechnique
 from shadowcheck.shadowmaps.methods import MapSet, map_set, needs_receivers
 
 
@@ -38,8 +39,21 @@ class ShadowRenderer:
             raise InputError(f"gbuffer is {gbuffer.shape}, view is {(view.height, view.width)}")
         return gbuffer
 
-    def shadow(self, view: View, light: Light, config, gbuffer: GBuffer | None = None) -> ShadowRaster:
+    def shadow(self, view: View, light: Light, config, gbuffer: GBuffer | None = None,
+               lookups: list | None = None) -> ShadowRaster:
         """The technique `config.filter` for (view, light, config); every `ShadowRaster`
         field filled. gbuffer: the receivers, (view.height, view.width); default: the
-        scene's own raster G-buffer (its pass time then appears as timings['gbuffer'])."""
-        return technique_for(config).render(self, view, light, config, gbuffer)
+        scene's own raster G-buffer (its pass time then appears as timings['gbuffer']).
+        lookups: `techniques.base.Lookup`s, more receivers of the same maps (a shadow-map
+        technique resolves them after its own in one shadow pass; any other renders
+        each one apart)."""
+        tech = technique_for(config)
+        if lookups and not isinstance(tech, ShadowMapTechnique):
+            for lookup in lookups:
+                other = tech.render(self, view, light, config, lookup.gbuffer)
+                lookup.state, lookup.visibility = other.state, other.visibility
+                lookup.seconds = float(sum(other.timings.values()))
+            return tech.render(self, view, light, config, gbuffer)
+        if lookups:
+            return tech.render(self, view, light, config, gbuffer, lookups=lookups)
+        return tech.render(self, view, light, config, gbuffer)

@@ -268,3 +268,22 @@ def test_compare_path_json_is_one_object_with_frames_and_path_metrics(tmp_path, 
     code, _, err = run_cli(["compare", LONG_VIEW, "--path", p, "--width", "64", "--height", "48", "--method", "pssm",
                             "--resolution", "256", "--reference", str(store.root), "--json", str(out)])
     assert code == 0 and json.loads(out.read_text())["timing"]["truth_cached"] is True
+
+
+@pytest.mark.parametrize("filt", ["hard", "pcss", "vsm"])
+def test_a_lookup_resolves_the_same_maps_as_the_render(gl, long_view, filt):
+    """The fixed points are looked up in the frame's own maps (one shadow pass): given the
+    frame's own receivers, a lookup returns exactly the render's visibility."""
+    from shadowcheck.raster.gbuffer import RasterScene
+    from shadowcheck.raster.shadows import ShadowRenderer
+    from shadowcheck.raster.techniques.base import Lookup
+
+    scene, view, light = long_view
+    cfg = ShadowConfig(method="pssm", cascades=3, resolution=512, filter=filt, blend_width=0.2)
+    with RasterScene(gl, scene) as rs:
+        own = rs.gbuffer(view)
+        lookup = Lookup(own)
+        raster = ShadowRenderer(rs).shadow(view, light, cfg, own, lookups=[lookup])
+    assert np.isfinite(raster.visibility).sum() > 1000
+    np.testing.assert_array_equal(lookup.visibility, raster.visibility)
+    np.testing.assert_array_equal(lookup.state, raster.state)

@@ -26,7 +26,11 @@ objects live in the scopes of `render`.
 
 from __future__ import annotations
 
-from shadowcheck.model.buffers import GBuffer, ShadowRaster
+from dataclasses import dataclass
+
+import numpy as np
+
+from shadowcheck.model.buffers import LIT, SHADOWED, GBuffer, ShadowRaster
 from shadowcheck.model.scene import Light, View
 from shadowcheck.raster import shadowmap as sm
 from shadowcheck.shadowmaps.methods import MapSet
@@ -59,13 +63,34 @@ class Technique:
         return f"<technique {self.name}>"
 
 
+@dataclass(eq=False)
+class Lookup:
+    """Extra receivers resolved against a render's maps: `gbuffer` in; visibility ((H, W)
+    float32, nan where no state was decided), state ((H, W) uint8) and the resolve's
+    seconds out."""
+
+    gbuffer: GBuffer
+    visibility: np.ndarray | None = None
+    state: np.ndarray | None = None
+    seconds: float = 0.0
+
+    def fill(self, main: np.ndarray, ids: np.ndarray, seconds: float) -> None:
+        self.state = ids[..., 0].astype(np.uint8)
+        ev = (self.state == LIT) | (self.state == SHADOWED)
+        self.visibility = np.where(ev, main[..., 0], np.nan).astype(np.float32)
+        self.seconds = float(seconds)
+
+
 class ShadowMapTechnique(Technique):
     """A shadow-map lookup: the shared shadow and resolve passes, hooks in between."""
 
     #: filtering of the resolve pass's compare sampler (u_shadow): 'nearest' or 'linear'
     sampler_filter: str = "nearest"
 
-    def render(self, renderer, view: View, light: Light, config, gbuffer: GBuffer | None = None) -> ShadowRaster:
+    def render(self, renderer, view: View, light: Light, config, gbuffer: GBuffer | None = None, *,
+               lookups: list | None = None) -> ShadowRaster:
+        """lookups: `Lookup`s whose receivers are resolved against the same maps after the
+        main resolve (one shadow pass serves them all; a camera path's fixed points)."""
         gl = renderer.gl
         maps = renderer.maps(view, light, config)
         timings: dict[str, float] = {}
@@ -76,6 +101,10 @@ class ShadowMapTechnique(Technique):
             atlas = self.shadow_pass(renderer, own, maps, tiles, size, config, timings)
             atlas = self.filter_pass(renderer, own, maps, atlas, config, timings)
             main, ids = self.resolve_pass(renderer, own, view, light, config, maps, atlas, gbuffer, timings)
+            for lookup in lookups or ():
+                seconds: dict = {}
+                lmain, lids = self.resolve_pass(renderer, own, view, light, config, maps, atlas, lookup.gbuffer, seconds)
+                lookup.fill(lmain, lids, seconds.get("resolve", 0.0))
         return self.report(renderer, view, light, config, maps, gbuffer, main, ids, r_unit, timings)
 
     # --- hooks ---------------------------------------------------------------------------

@@ -195,8 +195,8 @@ class SoftMapTechnique(ShadowMapTechnique):
     (the `LightFrame`) and `atlas.extra['maps']`; the resolve variant gets SOFT_RESOLVE
     (soft.glsl's resolve helpers) and the frame's uniforms."""
 
-    def render(self, renderer, view, light, config, gbuffer=None):
-        return super().render(LitRenderer(renderer, light), view, light, config, gbuffer)
+    def render(self, renderer, view, light, config, gbuffer=None, **kw):
+        return super().render(LitRenderer(renderer, light), view, light, config, gbuffer, **kw)
 
     def defines(self, config) -> dict:
         return {"SOFT_RESOLVE": None}
