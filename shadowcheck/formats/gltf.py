@@ -122,16 +122,17 @@ def _quat_matrix(q: np.ndarray) -> np.ndarray:
 
 def _without_scale(m: np.ndarray) -> np.ndarray | None:
     """The rigid part of a node's world matrix (columns normalised), or None when it is
-    degenerate or shears (cameras and lights have a frame, not a shape)."""
+    degenerate, shears or mirrors (cameras and lights have a frame, not a shape; a mirrored
+    camera has no defined meaning in glTF)."""
     r = m[:3, :3]
     lengths = np.linalg.norm(r, axis=0)
     if not np.all(np.isfinite(lengths)) or np.any(lengths == 0.0):
         return None
     r = r / lengths
-    if not np.allclose(r.T @ r, np.eye(3), atol=1e-5):
+    if not np.allclose(r.T @ r, np.eye(3), atol=1e-5) or np.linalg.det(r) < 0.0:
         return None
     out = np.eye(4)
-    out[:3, :3] = r * np.sign(np.linalg.det(r))  # a mirrored node keeps a right-handed frame
+    out[:3, :3] = r
     out[:3, 3] = m[:3, 3]
     return out
 
@@ -676,7 +677,7 @@ class _Reader:
         where = f"cameras[{node.camera}]"
         frame = _without_scale(world)
         if frame is None:
-            self.fail(f"{tag}: a camera node needs a non-degenerate rotation (its matrix shears or is singular)")
+            self.fail(f"{tag}: a camera node needs a rotation (its world matrix shears, mirrors or is singular)")
         to_world = frame @ np.diag([-1.0, 1.0, -1.0, 1.0])  # glTF camera (-z forward, +x right) -> Mitsuba's
         name = node.name if isinstance(node.name, str) and node.name else (cam.name or f"camera_{node.camera}")
         if cam.type == "perspective":
@@ -754,7 +755,7 @@ class _Reader:
             self.fail(f"{where} is not an object")
         frame = _without_scale(world)
         if frame is None:
-            self.fail(f"nodes[{index}]: a light node needs a non-degenerate rotation (its matrix shears or is singular)")
+            self.fail(f"nodes[{index}]: a light node needs a rotation (its world matrix shears, mirrors or is singular)")
         to_world = frame @ np.diag([-1.0, 1.0, -1.0, 1.0])  # +z = the light's -z, the way it shines
         kind = light.get("type")
         name = light.get("name") if isinstance(light.get("name"), str) and light.get("name") else (

@@ -257,6 +257,7 @@ def _mutations():
         "view past buffer": (set_(["bufferViews", 1, "byteLength"], 10**6), "bufferViews[1]: bytes"),
         "version 1": (set_(["asset", "version"], "1.0"), "asset.version '1.0'"),
         "object for a number": (set_(["accessors", 1, "count"], {"a": 1}), "accessors[1].count"),
+        "mirrored camera": (set_(["nodes", 1, "scale"], [-1, 1, 1]), "nodes[1]: a camera node needs a rotation"),
     }
 
 
@@ -416,3 +417,16 @@ def test_bundled_gltf_scenes_are_bundled_scenes():
     names = {p.name for p in bundled_scenes()}
     assert {"gltf_spot_boxes.gltf", "gltf_spot_boxes.glb", "gltf_mask_fence.glb"} <= names
     assert "spot_box_sphere.xml" in names
+
+
+def test_camera_scale_is_dropped(tmp_path):
+    """A uniformly or non-uniformly scaled camera node has the same frame as an unscaled one."""
+    doc = gltf_scenes.minimal()
+    plain = load_scene(write_json(tmp_path, doc, "a.gltf")).views[0]
+    doc["nodes"][1].update(scale=[2.0, 0.5, 3.0], rotation=[0.0, math.sin(0.2), 0.0, math.cos(0.2)])
+    scaled = load_scene(write_json(tmp_path, doc, "b.gltf")).views[0]
+    r = scaled.to_world[:3, :3]
+    np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-12)
+    # turned 0.4 rad about +y: the view direction -z turns to (-sin 0.4, 0, -cos 0.4)
+    np.testing.assert_allclose(scaled.forward, [-math.sin(0.4), 0.0, -math.cos(0.4)], atol=1e-12)
+    np.testing.assert_allclose(plain.forward, [0.0, 0.0, -1.0], atol=1e-12)
