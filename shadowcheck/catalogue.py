@@ -22,13 +22,14 @@ from __future__ import annotations
 from shadowcheck.errors import InputError
 from shadowcheck.lights import LIGHT_KINDS, light_kind
 from shadowcheck.model.options import SHADOW_CORE_OPTIONS, OptionSet, config_class
-from shadowcheck.raster.techniques import FILTERS, TECHNIQUES, technique_for
+from shadowcheck.raster.techniques import TECHNIQUES, technique_for
 from shadowcheck.shadowmaps.methods import METHODS, applies
 
 
 def _shadow_options() -> OptionSet:
     schema = SHADOW_CORE_OPTIONS.with_choices("method", [n for n, m in METHODS.items() if not m.sole])
-    schema = schema.with_choices("filter", list(FILTERS))  # a method's own technique (shadow-volume) is no filter
+    # a technique its map method draws (shadow-volume) is no --filter choice
+    schema = schema.with_choices("filter", [n for n, t in TECHNIQUES.items() if t.selected_by == "filter"])
     for owner in (*METHODS.values(), *TECHNIQUES.values()):
         for option in getattr(owner, "own_options", ()):
             schema.add(option)

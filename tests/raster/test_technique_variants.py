@@ -13,7 +13,7 @@ from shadowcheck.model.buffers import LIT, SHADOWED
 from shadowcheck.catalogue import ShadowConfig
 from shadowcheck.raster.gbuffer import RasterScene
 from shadowcheck.raster.glsl import shader_source
-from shadowcheck.raster.techniques import TECHNIQUES
+from shadowcheck.raster.techniques import FILTERS, TECHNIQUES
 from shadowcheck.shadowmaps.methods import map_set, methods_for
 from synthetic_scenes import POINT, PROJECTOR, SPOT, SUN, box_scene, perspective_view
 
@@ -27,7 +27,7 @@ def configs(name):
         yield ShadowConfig(filter=name, pcf_size=5, receiver_plane=True)
 
 
-@pytest.mark.parametrize("name", list(TECHNIQUES))
+@pytest.mark.parametrize("name", list(FILTERS))  # the resolve variants (shadow-volume has its own passes)
 def test_every_technique_variant_compiles(gl, name):
     tech = TECHNIQUES[name]
     view = perspective_view(32, 24)
@@ -51,7 +51,7 @@ def test_every_technique_variant_compiles(gl, name):
     assert compiled >= 7
 
 
-@pytest.mark.parametrize("name", list(TECHNIQUES))
+@pytest.mark.parametrize("name", list(FILTERS))  # the resolve variants (shadow-volume has its own passes)
 def test_every_technique_renders_each_light_kind(gl, name):
     view = perspective_view(48, 36)
     with RasterScene(gl, box_scene(view)) as rs:

@@ -19,7 +19,7 @@ from shadowcheck.lights import LIGHT_KINDS, light_kind
 from shadowcheck.model.camera import mitsuba_look_at
 from shadowcheck.catalogue import ShadowConfig
 from shadowcheck.model.scene import Light, View
-from shadowcheck.raster.techniques import TECHNIQUES, technique
+from shadowcheck.raster.techniques import FILTERS, TECHNIQUES, technique, technique_for
 from shadowcheck.shadowmaps.cube import cube_light_spaces
 from shadowcheck.shadowmaps.methods import METHODS, applies, map_method, map_set, methods_for
 from shadowcheck.shadowmaps.ortho import directional_light_space
@@ -45,6 +45,8 @@ APPLICABLE = {
     "projector": ("uniform",),
 }
 LIGHTS = {"point": POINT, "spot": SPOT, "directional": SUN, "projector": PROJECTOR}
+#: methods drawn by a technique of their own (no maps; not among a kind's map methods) and their light kinds
+OWN_TECHNIQUE = {"shadow-volume": ("point", "spot", "directional")}
 
 
 # --- map methods -------------------------------------------------------------------------
@@ -61,8 +63,14 @@ def test_methods_that_apply_to_each_light_kind():
         assert methods_for(kind) == names
         assert LIGHT_KINDS[kind].map_methods == names
         for method in METHODS:
-            assert applies(method, kind) == (method in names), (method, kind)
-            assert map_method(method).applies_to(kind) == (method in names)
+            expected = method in names or kind in OWN_TECHNIQUE.get(method, ())
+            assert applies(method, kind) == expected, (method, kind)
+            assert map_method(method).applies_to(kind) == expected
+    # a method its own technique draws: no maps, whatever the light
+    for method, kinds in OWN_TECHNIQUE.items():
+        assert METHODS[method].technique == method
+        for kind in kinds:
+            assert len(map_set(LIGHTS[kind], VIEW, BOUNDS, ShadowConfig(method=method))) == 0
     assert not applies("no-such-method", "spot") and methods_for("area") == ()
 
 
@@ -183,7 +191,11 @@ def test_resolve_frame_and_its_numpy_twin():
 
 
 def test_technique_registry():
-    assert tuple(TECHNIQUES) == ("hard", "pcf", "pcf-light", "pcss", "vsm", "evsm", "msm")
+    assert tuple(TECHNIQUES) == ("hard", "pcf", "pcf-light", "pcss", "vsm", "evsm", "msm", "shadow-volume")
+    # shadow volumes are drawn for their map method, not picked by --filter
+    assert FILTERS == tuple(TECHNIQUES)[:-1] and ShadowConfig.schema["filter"].choices == FILTERS
+    assert technique_for(ShadowConfig(method="shadow-volume")) is technique("shadow-volume")
+    assert technique_for(ShadowConfig(method="uniform", filter="pcf")) is technique("pcf")
     assert technique("hard").sampler_filter == "nearest" and technique("hard").defines(ShadowConfig()) == {}
     pcf = technique("pcf")
     assert pcf.sampler_filter == "linear" and pcf.options == ("pcf_size", "receiver_plane")

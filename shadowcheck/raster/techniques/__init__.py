@@ -44,7 +44,8 @@ def technique(name: str) -> Technique:
     try:
         return TECHNIQUES[name]
     except KeyError:
-        raise InputError(f"--filter {name}: unknown filter (choose from {', '.join(TECHNIQUES)})") from None
+        filters = (n for n, t in TECHNIQUES.items() if t.selected_by == "filter")
+        raise InputError(f"--filter {name}: unknown filter (choose from {', '.join(filters)})") from None
 
 
 def technique_for(config) -> Technique:
