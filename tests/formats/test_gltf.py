@@ -258,6 +258,10 @@ def _mutations():
         "version 1": (set_(["asset", "version"], "1.0"), "asset.version '1.0'"),
         "object for a number": (set_(["accessors", 1, "count"], {"a": 1}), "accessors[1].count"),
         "mirrored camera": (set_(["nodes", 1, "scale"], [-1, 1, 1]), "nodes[1]: a camera node needs a rotation"),
+        "nan translation": (set_(["nodes", 0, "translation"], [0, float("nan"), 0]),
+                            "nodes[0].translation is not 3 finite numbers"),
+        "far camera": (set_(["nodes", 1, "translation"], [1e10, 0, 0]),  # the loader's MAX_COORDINATE, as for XML
+                       "sensor 0 ('cam'): eye 1e+10 units from the scene's centre"),
     }
 
 
