@@ -35,7 +35,7 @@ from shadowcheck.model.scene import Light, Scene, View
 from shadowcheck.pipeline.path_file import CameraPath
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.shadow import coverage_warnings, result_record, run_header
-from shadowcheck.pipeline.truth_cache import shadow_truth
+from shadowcheck.pipeline.truth_cache import TruthInfo, shadow_truth
 from shadowcheck.provenance import machine, package_versions
 
 #: The record's per-frame keys copied from each frame's `result_record`.
@@ -72,6 +72,12 @@ class PathRun:
     point_images: dict  # "toggles", "temporal_std": (H, W) on the reference frame (nan off the points)
     frames: list = field(default_factory=list)  # per frame: (truth_gb, truth_light, raster) for drawing
     warnings: list[str] = field(default_factory=list)
+
+    @property
+    def info(self) -> TruthInfo:
+        """The path's truth as one TruthInfo: cached when every frame's was, seconds summed."""
+        t = self.record["timing"]
+        return TruthInfo(bool(t["truth_cached"]), float(t["truth_s"]), "")
 
     def draw(self, out_dir):
         from shadowcheck.pipeline.path_images import draw_path_images  # Pillow / matplotlib: only when drawn
