@@ -20,6 +20,7 @@ import numpy as np
 
 from shadowcheck.errors import InputError
 from shadowcheck.model.scene import CUTOUT_FILTERS, CUTOUT_WRAPS, Scene
+from shadowcheck.raster.uniforms import set_uniform
 
 CUT_VERTEX_DTYPE = np.dtype([("uv", "<f4", 2), ("slot", "<i4")])
 #: texels per row of the opacity data texture (cutout.glsl: CUT_DATA_WIDTH)
@@ -117,8 +118,6 @@ class CutoutTable:
 
 def bind(ctx, program, textures, first_unit: int = 0) -> int:
     """Bind the CUTOUT textures to units first_unit.. (no sampler objects there); the next free unit."""
-    from shadowcheck.raster.uniforms import set_uniform
-
     ctx.clear_samplers(first_unit, first_unit + 3)
     for k, (name, tex) in enumerate(zip(("u_cut_int", "u_cut_float", "u_cut_data"), textures)):
         tex.use(first_unit + k)
