@@ -58,6 +58,8 @@ def print_views(data: dict) -> None:
             where.append(f"along {_vec(light['direction'])}")
         if light["kind"] == "spot":
             where.append(f"cone {light['cutoff_deg']:.4g} deg")
+        if light["kind"] == "projector":
+            where.append("frustum {:.4g} x {:.4g} deg".format(*light["fov_deg"]))
         if "emitter" in light:
             e = light["emitter"]
             where.append(f"{e['triangles']} triangles, area {e['area']:.4g}, extent {e['extent']:.4g}")

@@ -212,6 +212,9 @@ def light_export(scene: Scene, view: View, light: Light, config) -> dict:
     if light.kind == "spot":
         out["cutoff_deg"] = float(light.cutoff_deg)
         out["beam_width_deg"] = float(light.beam_width_deg)
+    if light.kind == "projector":  # its rectangular frustum: half-angle tangents along local x, y (to_world's columns)
+        out["frustum_tan"] = [float(t) for t in light.frustum_tan]
+        out["fov_deg"] = [float(np.degrees(2.0 * np.arctan(t))) for t in light.frustum_tan]
     if light.emitter is not None and light.kind == "area":
         e = light.emitter
         out["emitter"] = {"shape_id": int(e.shape_id), "shape": scene.meshes[e.shape_id].name,

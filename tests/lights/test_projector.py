@@ -128,6 +128,23 @@ def test_map_frustum_is_the_projectors_rectangle():
     assert kind.outside(light, to_light).tolist() == [False, True, False, True, True]
 
 
+def test_views_export_and_a_missing_irradiance_texture(tmp_path):
+    from shadowcheck.errors import InputError
+    from shadowcheck.pipeline.views import views_export
+    from shadowcheck.truth import load_scene
+
+    scene = load_scene("scenes/projector_boxes.xml")
+    light = views_export(scene, [(0, scene.views[0])])["lights"][0]
+    want = [50.0, np.degrees(2 * np.arctan(np.tan(np.radians(25.0)) * 18 / 32))]  # the 32 x 18 slide
+    np.testing.assert_allclose(light["fov_deg"], want, rtol=FLOAT32_REL)
+    # the aspect comes from the irradiance texture: without it the projector cannot be known
+    (tmp_path / "p.xml").write_text(open("scenes/projector_boxes.xml").read().replace("projector_slide.png", "gone.png"))
+    with pytest.raises(InputError) as info:
+        load_scene(str(tmp_path / "p.xml"))
+    msg = str(info.value)
+    assert "\n" not in msg and "p.xml" in msg and "gone.png" in msg and "not found" in msg
+
+
 def test_bundled_projector_scene_aligns(gl):
     from shadowcheck.catalogue import ShadowConfig
     from shadowcheck.raster.gbuffer import RasterScene
