@@ -68,6 +68,9 @@ FRONTS = {
     "ao": {"time_vs_rmse": ("metrics.rmse", False), "time_vs_ssim": ("metrics.ssim", True)},
     # shadow runs of an area light (soft runs): scored by the soft metrics against the soft truth
     "soft": {"time_vs_soft_rmse": ("metrics.soft_rmse", False)},
+    # runs along a camera path (sweep.path_kind): the flicker, and the error that stability may cost
+    "path": {"time_vs_toggle_rate": ("metrics.flicker_toggle_rate", False),
+             "time_vs_frame_misclassified": ("metrics.frame_misclassified_fraction_mean", False)},
 }
 # Every row has these fields (false where the kind has no such axis, e.g. AO has no misclassification).
 REQUIRED_FIELDS = ("time_vs_misclassified", "time_vs_ssim")
@@ -187,6 +190,7 @@ FRONT_LETTERS = (("time_vs_misclassified", "M"), ("time_vs_rmse", "R"), ("time_v
 SUMMARY_COLUMNS = {
     "shadow": ("misclassified_fraction", "ssim", "acne", "peter_panning", "aliasing"),
     "ao": ("rmse", "ssim"),
+    "path": ("flicker_toggle_rate", "flicker_mean_abs_delta", "frame_misclassified_fraction_mean"),
     "soft": ("soft_rmse", "soft_rmse_floor", "soft_ssim", "soft_light_leak_rate", "soft_over_darkening_rate",
              "soft_penumbra_width_error"),
 }

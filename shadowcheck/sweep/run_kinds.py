@@ -180,6 +180,10 @@ class AOKind(RunKind):
 AO = AOKind()
 _KINDS: dict[str, RunKind] = {SHADOW.name: SHADOW, AO.name: AO}
 
+from shadowcheck.sweep.path_kind import PATH  # noqa: E402  (issue 19: [path] sections, camera paths)
+
+_KINDS[PATH.name] = PATH
+
 
 def register_kind(kind: RunKind) -> None:
     _KINDS[kind.name] = kind
