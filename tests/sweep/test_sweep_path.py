@@ -1,0 +1,53 @@
+"""Sweeps along camera paths (issue 19): a [path] section, one row per configuration with the path metrics."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from cli_in_process import run as run_cli
+
+ROOT = Path(__file__).resolve().parents[2]
+DOLLY = """frames = 4
+[[keyframe]]
+origin = [0.0, 1.5, 0.0]
+target = [0.0, 0.0, -6.0]
+up = [0.0, 1.0, 0.0]
+[[keyframe]]
+origin = [0.35, 1.5, -0.2]
+target = [0.35, 0.0, -6.2]
+up = [0.0, 1.0, 0.0]
+"""
+SWEEP = f"""scenes = ["{ROOT / 'scenes' / 'long_view.xml'}"]
+width = 64
+height = 48
+[path]
+path = "{{path}}"
+method = "pssm"
+resolution = 1024
+fit = [{{{{ cascade_fit = "tight", snap_texels = false }}}}, {{{{ cascade_fit = "sphere", snap_texels = true }}}}]
+"""
+
+
+def test_a_path_sweep_writes_one_row_per_configuration_with_the_flicker(tmp_path):
+    (tmp_path / "dolly.toml").write_text(DOLLY)
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(SWEEP.format(path="dolly.toml"))
+    code, _, err = run_cli(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--reference", str(tmp_path / "ref"),
+                            "--no-images"])
+    assert code == 0, err
+    rows = [json.loads(line) for line in (tmp_path / "out" / "results.jsonl").read_text().splitlines()]
+    assert [r["kind"] for r in rows] == ["path", "path"] and all(len(r["frames"]) == 4 for r in rows)
+    by_fit = {r["config"]["cascade_fit"]: r for r in rows}
+    tight, stable = (by_fit[k]["metrics"]["flicker_toggle_rate"] for k in ("tight", "sphere"))
+    assert tight > 0.005 and 5 * stable <= tight
+    assert all("--path" in r["command"] and "dolly.toml" in r["command"] for r in rows)
+
+
+def test_a_path_sweep_names_a_bad_path_file(tmp_path):
+    (tmp_path / "dolly.toml").write_text(DOLLY.replace("up = [0.0, 1.0, 0.0]\n[[keyframe]]", "up = [0, 0, 0]\n[[keyframe]]"))
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(SWEEP.format(path="dolly.toml"))
+    code, _, err = run_cli(["sweep", str(sweep), "--out", str(tmp_path / "out")])
+    assert code == 2 and "dolly.toml: keyframe[0].up" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
