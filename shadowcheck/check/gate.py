@@ -69,7 +69,8 @@ SOFT_METRICS = frozenset(metric_names.names("soft"))
 # shadow check may bound the table's "shadow" and "soft" metrics (an area light's record has the soft
 # ones; a hard light's has them too with a filtered technique, against its 0/1 truth). Which ones a
 # record carries is known once the check ran: `evaluate` says why one is missing.
-CHECK_METRICS = {"shadow": tuple(dict.fromkeys(KNOWN_METRICS["shadow"] + KNOWN_METRICS["soft"])),
+CHECK_METRICS = {"shadow": tuple(dict.fromkeys(KNOWN_METRICS["shadow"] + KNOWN_METRICS["soft"]
+                                               + KNOWN_METRICS["volumes"])),  # volumes: a shadow-volume run's cost
                  "ao": KNOWN_METRICS["ao"]}
 
 CHECK_KEYS = ("name", "kind", "scene", "sensor", "light", "width", "height", "config", "thresholds")

@@ -23,7 +23,8 @@ LOWER = "lower is better"
 HIGHER = "higher is better"
 NEITHER = "neither"
 DIRECTIONS = (LOWER, HIGHER, NEITHER)
-KINDS = ("shadow", "ao", "soft", "path")  # soft: metrics.soft (area lights); path: compare --path (pipeline.path)
+KINDS = ("shadow", "ao", "soft", "path", "volumes")  # soft: metrics.soft (area lights); path: compare --path (pipeline.path)
+# volumes: the shadow runs of --method shadow-volume (their record's "cost", raster/techniques/volumes.py)
 
 SHADOW, AO, BOTH = ("shadow",), ("ao",), ("shadow", "ao")
 
@@ -169,6 +170,40 @@ METRICS: tuple[Metric, ...] = (
            "truth stderr"),
     Metric("truth.max_stderr", AO, _AO_SE, LOWER, "largest standard error of the AO truth over covered pixels",
            "truth stderr max"),
+    Metric("truth.rms_stderr", AO, _AO_SE, LOWER,
+           "root mean square standard error of the AO truth over covered pixels (what the default sample count "
+           "is chosen for: truth.target_stderr)", "truth rms stderr"),
+    # noise floors (docs/metrics.md "Noise floors"): the metric of a second truth estimate against the first
+    Metric("truth.noise_floor.ssim", AO, "1 = identical", HIGHER,
+           "noise floor of ssim: SSIM of two independent truth estimates (a technique's ssim above it is noise)",
+           "SSIM floor"),
+    Metric("truth.noise_floor.rmse", AO, _AO, LOWER,
+           "noise floor of rmse: RMSE between two truth estimates (about sqrt(2) x the truth's RMS stderr)",
+           "RMSE floor"),
+    Metric("truth.noise_floor.mae", AO, _AO, LOWER, "noise floor of mae", "MAE floor"),
+    Metric("truth.noise_floor.mean_bias", AO, "AO (0..1), second truth - first", NEITHER,
+           "noise floor of mean_bias (second truth - first)", "bias floor"),
+    Metric("truth.noise_floor.rmse_edges", AO, _AO, LOWER, "noise floor of rmse_edges", "RMSE edges floor"),
+    Metric("truth.noise_floor.rmse_interior", AO, _AO, LOWER, "noise floor of rmse_interior", "RMSE int. floor"),
+    # ---- volumes kind: a shadow-volume run's own cost (record "cost", raster/techniques/volumes.py)
+    Metric("cost.silhouette_edges", ("volumes",), "edges", NEITHER,
+           "edges extruded into side faces: silhouette edges of closed meshes, open and folded edges of the others",
+           "silhouette edges"),
+    Metric("cost.extruded_triangles", ("volumes",), "triangles", LOWER,
+           "side triangles drawn (two per edge for a light at a point, one for a directional light)", "extruded tris"),
+    Metric("cost.cap_triangles", ("volumes",), "triangles", LOWER, "near and far cap triangles drawn", "cap tris"),
+    Metric("cost.fill_fragments", ("volumes",), "fragments", LOWER,
+           "fragments the counting pass drew (every volume face, front and back: the fill rate volumes cost)", "fill"),
+    Metric("cost.counted_fragments", ("volumes",), "fragments", NEITHER,
+           "fragments that changed a pixel's count (behind its receiver: the z-fail stencil updates)", "counted"),
+    Metric("cost.negative_count_pixels", ("volumes",), _PX, LOWER,
+           "evaluated pixels whose z-fail count is below 0: cracks in the rasterized volumes (0 when watertight)",
+           "negative counts"),
+    Metric("timing.raster_passes.silhouette", ("volumes",), "seconds", LOWER,
+           "silhouette edges and volume faces from the edge adjacency, and their upload (CPU, wall clock)",
+           "silhouette time"),
+    Metric("timing.raster_passes.volumes", ("volumes",), "seconds", LOWER,
+           "the counting pass over every volume face (GL timer or wall clock after glFinish)", "volume pass time"),
     # ---- soft kind: metrics.soft.soft_metrics (area lights, soft techniques). Every name is prefixed soft_ so a
     # record can carry them beside the hard metrics; *_floor: the same metric of a second truth estimate (another
     # seed) against the first, i.e. what Monte-Carlo noise alone scores (docs/metrics.md "Soft shadows").

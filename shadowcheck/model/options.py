@@ -304,10 +304,17 @@ SHADOW_CORE_OPTIONS = OptionSet("shadow-map", (
 # ------------------------------------------------------------------------ ambient occlusion
 AO_METHODS = ("crytek", "hemisphere", "gtao")
 
-#: Ray-traced AO truth: world radius R, samples per pixel, sequence seed.
+#: The RMS standard error (over covered pixels) the AO truth's default sample count is
+#: chosen for (`truth/ao_target.py`): SSIM noise floor >= 0.99 on the bundled AO scenes.
+AO_TRUTH_TARGET_STDERR = 0.003
+
+#: Ray-traced AO truth: world radius R, samples per pixel (None: chosen for
+#: AO_TRUTH_TARGET_STDERR), sequence seed.
 AO_TRUTH_OPTIONS = OptionSet("AO truth", (
     Option("radius", float, 0.5, "AO radius R.", unit="scene units", low=0.0, low_open=True, high=MAX_MAGNITUDE),
-    Option("samples", int, 64, "Ray-traced AO samples per pixel.", unit="rays per pixel", low=1, high=65536),
+    Option("samples", int, None, "Ray-traced AO samples per pixel, a fixed count; default: as many as bring the "
+           f"truth's RMS standard error to {AO_TRUTH_TARGET_STDERR:g} (64 to 4096).", unit="rays per pixel", low=1,
+           high=65536, nullable=True),
     Option("seed", int, 0, "Seed of the truth's sample sequence.", low=0, high=MAX_SEED),
 ))
 

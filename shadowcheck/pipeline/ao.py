@@ -22,12 +22,17 @@ from shadowcheck.metrics.alignment import alignment
 from shadowcheck.metrics.ao import ao_metrics
 from shadowcheck.metrics.ssim import ssim_undefined
 from shadowcheck.model.buffers import AOTruth, GBuffer
-from shadowcheck.model.options import AOTruthConfig, SSAOConfig
+from shadowcheck.model.options import AO_TRUTH_TARGET_STDERR, AOTruthConfig, SSAOConfig
 from shadowcheck.model.scene import Scene, View
 from shadowcheck.pipeline.images import BACKGROUND_RGB, save_heatmap, save_png
 from shadowcheck.pipeline.reference_store import ReferenceStore
-from shadowcheck.pipeline.shadow import run_provenance
-from shadowcheck.pipeline.truth_cache import TruthInfo, ao_truth  # noqa: F401  (ao_truth: part of this API)
+from shadowcheck.pipeline.shadow import run_provenance, second_seed
+from shadowcheck.pipeline.truth_cache import TruthInfo, ao_truth, join_warnings  # noqa: F401  (ao_truth: part of this API)
+from shadowcheck.truth.ao_target import rms_stderr
+
+# The AO metrics that get a noise floor (`noise_floor`), and how it is measured.
+NOISE_FLOOR_KEYS = ("ssim", "rmse", "mae", "mean_bias", "rmse_edges", "rmse_interior")
+NOISE_FLOOR_RULE = "each metric of a second truth estimate (seed noise_floor_seed, the same samples) against the first"
 
 # Diverging colour map of the signed difference image, fixed symmetric range (AO units).
 DIFF_CMAP = "RdBu_r"
@@ -63,10 +68,21 @@ def ao_raster(scene: Scene, view: View, config: SSAOConfig, gl=None) -> AORaster
     return AORaster(gbuffer=gb, ao=res.ao, raw=res.raw, taps=res.taps, timings=timings, timer=res.timer, device=res.device)
 
 
+def noise_floor(truth_gb: GBuffer, truth: AOTruth, truth_b: AOTruth, raster: AORaster) -> dict:
+    """The noise floor of each AO metric of NOISE_FLOOR_KEYS: the metric of a second,
+    independent truth estimate (`truth_b`: another seed, the same sample count) against
+    the first, on the pixels the raster is scored on. A technique's score cannot be told
+    apart from the truth's own noise within its floor (docs/metrics.md, "Noise floors")."""
+    floor, _ = ao_metrics(truth.ao, truth_b.ao, truth_gb, raster_gb=raster.gbuffer)
+    return {k: floor[k] for k in NOISE_FLOOR_KEYS}
+
+
 def result_record(scene: Scene, sensor: int, view: View, ssao: SSAOConfig, truth_cfg: AOTruthConfig,
-                  truth_gb: GBuffer, truth: AOTruth, raster: AORaster, info: TruthInfo) -> tuple[dict, dict]:
+                  truth_gb: GBuffer, truth: AOTruth, raster: AORaster, info: TruthInfo,
+                  truth_b: AOTruth | None = None) -> tuple[dict, dict]:
     """The `ao --json` object of design.md (and the per-pixel metric images). Values with
-    no score are None, as in the JSON files (nan only inside numpy)."""
+    no score are None, as in the JSON files (nan only inside numpy). truth_b: the second
+    truth estimate of the noise floors (None: no `truth.noise_floor`)."""
     metrics, pixel_images = ao_metrics(truth.ao, raster.ao, truth_gb, raster_gb=raster.gbuffer, truth_stderr=truth.stderr)
     cov = truth_gb.covered
     se = truth.stderr[cov]
@@ -87,11 +103,18 @@ def result_record(scene: Scene, sensor: int, view: View, ssao: SSAOConfig, truth
             "max_stderr": float(se.max()) if se.size else float("nan"),
             "estimator": "cosine-weighted; mean of replicate rotated-Hammersley means",
             "stderr": "std of independent replicate means / sqrt(replicates)",
+            # samples chosen for this RMS standard error over covered pixels (None: a fixed count)
+            "target_stderr": AO_TRUTH_TARGET_STDERR if truth_cfg.samples is None else None,
+            "rms_stderr": rms_stderr(truth),
         },
         "raster": {"method": ssao.method, "taps_per_pixel": raster.taps},
         "alignment": alignment(truth_gb, raster.gbuffer),
         **run_provenance(info, raster),
     }
+    if truth_b is not None:
+        record["truth"]["noise_floor"] = noise_floor(truth_gb, truth, truth_b, raster)
+        record["truth"]["noise_floor_seed"] = int(truth_b.seed)
+        record["truth"]["noise_floor_rule"] = NOISE_FLOOR_RULE
     record["timing"]["ssao_s"] = float(sum(v for k, v in raster.timings.items() if k != "gbuffer"))
     return finite(record), pixel_images
 
@@ -165,8 +188,14 @@ def run_ao(scene: Scene, view: View, ssao: SSAOConfig, truth: AOTruthConfig, *, 
     if abs(ssao.radius - truth.radius) > 1e-12 * max(ssao.radius, truth.radius):
         raise InputError(f"--radius: SSAO radius {ssao.radius} and truth radius {truth.radius} differ")
     truth_gb, t, info = ao_truth(scene, view, truth, store=store, use_cache=use_cache)
+    # the noise floors' second estimate: another seed, the first's sample count (its own store entry)
+    _, t_b, info_b = ao_truth(scene, view, truth.replace(seed=second_seed(truth.seed), samples=t.samples), store=store,
+                              use_cache=use_cache)
+    info = TruthInfo(info.cached and info_b.cached, info.seconds + info_b.seconds, info.key,
+                     join_warnings(info.warning, info_b.warning))
     raster = ao_raster(scene, view, ssao, gl)
-    record, pixel_images = result_record(scene, sensor, view, ssao, truth, truth_gb, t, raster, info)
+    record, pixel_images = result_record(scene, sensor, view, ssao, truth, truth_gb, t, raster, info, truth_b=t_b)
+    record["truth_key_noise_floor"] = info_b.key
     warnings = ([info.warning] if info.warning else []) + score_warnings(scene, view, truth_gb,
                                                                          record["metrics"]["evaluated_pixels"])
     record["warnings"] = list(warnings)

@@ -301,7 +301,7 @@ def run_score(scene: Scene, view: View, light: Light, inputs: EngineInputs, *, s
     engine = {**inputs.as_dict(), "image_read": image.describe(), "fractional": fractional}
     if soft:
         metrics, pixel_images = soft_images(truth_gb, truth, truth_b, raster)
-        extra = {"truth": truth_summary(truth_config, truth, truth_b), "truth_key_noise_floor": key_b}
+        extra = {"truth": truth_summary(truth_config, truth, truth_b, metrics), "truth_key_noise_floor": key_b}
         evaluated, states, names = metrics["soft_evaluated_pixels"], "lit, umbra or penumbra", SOFT_STATE_NAMES
         estimated, ssim_key = truth.evaluated, "soft_ssim"
         draw_light = raster_light(scene, light)

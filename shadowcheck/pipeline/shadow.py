@@ -407,9 +407,11 @@ def hard_soft_metrics(truth_gb: GBuffer, truth_light: LightTruth, raster: Shadow
     return metrics
 
 
-def truth_summary(truth_config, truth: SoftLightTruth, truth_b: SoftLightTruth) -> dict:
+def truth_summary(truth_config, truth: SoftLightTruth, truth_b: SoftLightTruth, metrics: dict | None = None) -> dict:
     """The record's "truth" of an area light: its options, the second estimate's seed and
-    how noisy the estimate is (over the pixels it evaluated)."""
+    how noisy the estimate is (over the pixels it evaluated); with the soft `metrics`, the
+    noise floor of each (its `*_floor` twin: the metric of the second estimate), as the AO
+    record's `truth.noise_floor` holds them."""
     ev = truth.evaluated
     se = truth.visibility_stderr[ev]
     se = se[np.isfinite(se)]
@@ -428,7 +430,9 @@ def truth_summary(truth_config, truth: SoftLightTruth, truth_b: SoftLightTruth) 
         "estimator": "visible fraction of the emitter's potentially visible area: stratified (rotated Hammersley) "
                      "points on the emitter, ratio of replicate means",
         "stderr": "delta-method spread of independent replicates",
-        "noise_floor": "the soft metrics of a second estimate (seed noise_floor_seed) against the first",
+        "noise_floor": None if metrics is None else
+        {f"soft_{k}": metrics.get(f"soft_{k}_floor") for k in soft_metric_fns.FLOOR_KEYS},
+        "noise_floor_rule": "the soft metrics of a second estimate (seed noise_floor_seed) against the first",
     }
 
 
@@ -467,7 +471,7 @@ def soft_record(scene: Scene, sensor: int, view: View, light: Light, proxy: Ligh
         "proxy": proxy_summary(scene, light, proxy, config, light_model),
         "shadow_maps": shadow_maps(scene, view, proxy, config, raster.gbuffer.position),
         "metrics": metrics,
-        "truth": truth_summary(truth_config, truth, truth_b),
+        "truth": truth_summary(truth_config, truth, truth_b, metrics),
         "alignment": alignment(truth_gb, raster.gbuffer),
         **run_provenance(info, raster),
     }

@@ -92,7 +92,13 @@ class Tracer:
                                               target_stderr=config.light_target_stderr, progress=progress)
 
     def ao(self, config) -> AOTruth:
+        """The AO truth of an AOTruthConfig: its fixed sample count, or (samples None) as many
+        as reach the default target standard error (`truth.ao_target.trace_ao_to_target`)."""
         gb = self.gbuffer()
+        if config.samples is None:
+            from shadowcheck.truth.ao_target import trace_ao_to_target
+
+            return trace_ao_to_target(self._truth_scene(), gb, radius=config.radius, seed=config.seed)
         return self._truth_scene().ao(gb, radius=config.radius, samples=config.samples, seed=config.seed)
 
 

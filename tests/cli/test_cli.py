@@ -121,10 +121,16 @@ def test_truth_uses_the_reference_store_as_compare_does(tmp_path):
                 "--out", tmp_path / "t1.npz")
     assert r.returncode == 0, r.stderr
     assert "(1 of 2 from the reference store)" in r.stdout, r.stdout  # the light from compare's entry, AO traced
+    entries = len(list(ref.glob("*.npz")))
     r = run_cli("ao", SCENE, *size, "--radius", "0.5", "--truth-samples", "4", "--reference", ref,
                 "--json", tmp_path / "a.json")
     assert r.returncode == 0, r.stderr
-    assert json.loads((tmp_path / "a.json").read_text())["timing"]["truth_cached"] is True  # truth's AO entry
+    # truth's AO entry is read; only the noise floor's second estimate (seed 1) is traced and stored
+    assert len(list(ref.glob("*.npz"))) == entries + 1
+    assert json.loads((tmp_path / "a.json").read_text())["truth"]["noise_floor_seed"] == 1
+    r = run_cli("ao", SCENE, *size, "--radius", "0.5", "--truth-samples", "4", "--reference", ref,
+                "--json", tmp_path / "a.json")
+    assert json.loads((tmp_path / "a.json").read_text())["timing"]["truth_cached"] is True  # both entries now
     r = run_cli("truth", SCENE, *size, "--ao-radius", "0.5", "--ao-samples", "4", "--no-cache", "--reference", ref,
                 "--out", tmp_path / "t2.npz")
     assert r.returncode == 0, r.stderr

@@ -36,7 +36,7 @@ def real_records(gl_session):
 RUN_KINDS = ("shadow", "ao")
 FUNCTION_KINDS = ("soft",)
 # "path" (compare --path) is pinned to the keys of a real path run in tests/pipeline/test_camera_path.py.
-PINNED_ELSEWHERE = ("path",)
+PINNED_ELSEWHERE = ("path", "volumes")  # volumes: a real shadow-volume run in tests/raster/test_shadow_volumes.py
 
 
 def test_every_kind_is_pinned():

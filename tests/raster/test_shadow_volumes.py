@@ -7,7 +7,8 @@
   with the camera outside and inside the box's shadow volume (z-fail);
 - open and non-manifold casters (an open box seen from above, a single-sided quad wound
   both ways, three fins on one edge) against the ray-traced truth;
-- every bundled hard-light scene against the ray-traced truth: agreement on at least
+- every bundled hard-light scene and the hard-case suite (scenes/hard/) against the
+  ray-traced truth: agreement on at least
   AGREEMENT of the evaluated pixels, and every disagreement on a silhouette edge's
   footprint (tests/raster/volume_footprint.py, computed independently) within
   BOUNDARY_PX of the boundary; a disagreement elsewhere fails, naming the pixels.
@@ -178,19 +179,23 @@ def compare_with_truth(scene, view, light, gl, name):
     if len(sample) >= 10:
         assert on_footprint(sr.gbuffer, edges, light, sample).mean() <= CALM_ON_FOOTPRINT, name
     n = int(ev.sum())
-    assert n > 1000, name
+    assert n > 100, name
     return 1.0 - len(wrong) / n, n, len(wrong)
 
 
 BUNDLED = [p.stem for p in sorted((ROOT / "scenes").glob("*.xml"))]
+#: the hard-case suite (docs/hard-cases.md "Shadow volumes on hard cases"), on a smaller film
+HARD = [f"hard/{p.stem}" for p in sorted((ROOT / "scenes" / "hard").glob("*.xml"))]
+HARD_SIZE = (96, 72)
 
 
-@pytest.mark.parametrize("name", BUNDLED)
+@pytest.mark.parametrize("name", BUNDLED + HARD)
 def test_bundled_hard_light_scenes_agree_with_the_truth(gl, name):
     from shadowcheck.truth.loader import load_scene
     from shadowcheck.pipeline.shadow import select
 
     scene = load_scene(str(ROOT / "scenes" / f"{name}.xml"))
+    width, height = HARD_SIZE if name.startswith("hard/") else (W, H)
     lights = [light for light in scene.lights if light.kind in ("point", "spot", "directional")]
     if not lights:
         pytest.skip(f"{name}: no point, spot or directional light")
@@ -201,7 +206,7 @@ def test_bundled_hard_light_scenes_agree_with_the_truth(gl, name):
         return
     open_meshes = [e.name for e in map(mesh_edges, scene.meshes) if len(e.triangles) and not e.closed]
     for light in lights:
-        view, light = select(scene, 0, light.index, W, H)
+        view, light = select(scene, 0, light.index, width, height)
         agreement, n, k = compare_with_truth(scene, view, light, gl, f"{name} light {light.index}")
         bound = AGREEMENT_BY_SCENE.get(name, AGREEMENT)
         assert agreement >= bound, f"{name} light {light.index}: {k} of {n} disagree (open meshes: {open_meshes})"
@@ -225,3 +230,24 @@ def test_open_reversed_and_nonmanifold_casters_agree_with_the_truth(gl):
     for light in scene.lights:
         agreement, n, k = compare_with_truth(scene, view, light, gl, f"open casters, {light.kind}")
         assert agreement >= 0.999, f"{light.kind}: {k} of {n} disagree"
+
+
+def test_the_record_carries_the_volume_cost_the_metric_table_names(gl):
+    """The "volumes" kind of metrics/names.py is exactly a real shadow-volume record's cost and pass
+    times; a shadow-map record has no cost."""
+    from shadowcheck.metrics import names
+    from shadowcheck.pipeline.shadow import run_shadow, select
+    from shadowcheck.truth.loader import load_scene
+
+    scene = load_scene(str(ROOT / "scenes" / "spot_box_sphere.xml"))
+    view, light = select(scene, 0, 0, 48, 36)
+    record = run_shadow(scene, view, light, VOLUMES, sensor=0, store=None, gl=gl).record
+    dotted = names.names("volumes")
+    assert all(isinstance(names.value(record, n), (int, float)) for n in dotted), {n: names.value(record, n) for n in dotted}
+    assert set(record["cost"]) == {n.split(".", 1)[1] for n in dotted if n.startswith("cost.")}
+    assert (record["shadow_maps"]["method"], record["shadow_maps"]["count"], record["config"]["method"]) == \
+        ("shadow-volume", 0, "shadow-volume")
+    assert record["metrics"]["acne"] == 0 and record["metrics"]["peter_panning"] == 0
+    assert record["timing"]["raster_s"] == pytest.approx(sum(record["timing"]["raster_passes"].values()))
+    plain = run_shadow(scene, view, light, ShadowConfig(resolution=256), sensor=0, store=None, gl=gl).record
+    assert "cost" not in plain
