@@ -5,4 +5,5 @@ re-centres, validates and hashes every format alike).
 | module | format |
 | --- | --- |
 | `gltf.py` | glTF 2.0 (`.gltf` JSON with buffers, `.glb` binary) |
+| `gltf_schema.py` | the JSON types of the glTF fields `gltf.py` reads (errors that name the field) |
 """

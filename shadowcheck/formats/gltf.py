@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from shadowcheck.errors import InputError
+from shadowcheck.formats.gltf_schema import is_int as _is_int, is_number as _is_number, schema_problem
 from shadowcheck.model.scene import Light, View
 
 EXTENSIONS = (".gltf", ".glb")
@@ -97,14 +98,6 @@ def read_gltf(path: str, label: str) -> GltfContent:
 # ----------------------------------------------------------------------------- small checks
 
 
-def _is_int(v) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
 def _numbers(value, n: int) -> np.ndarray | None:
     if not isinstance(value, (list, tuple)) or len(value) != n or not all(_is_number(x) for x in value):
         return None
@@ -150,7 +143,6 @@ class _Reader:
         self.digest.update(f"shadowcheck-scene gltf={FORMAT_VERSION}\n".encode())
         self.content = GltfContent()
         self.buffers: dict[int, bytes] = {}
-        self.accessor_cache: dict[int, np.ndarray] = {}
 
     def fail(self, message: str):
         raise InputError(f"{self.label}: {message}")
@@ -205,7 +197,7 @@ class _Reader:
         if not version.startswith("2."):
             self.fail(f"asset.version {version!r}: only glTF 2.x is supported")
         self.raw = raw
-        problem = _schema_problem(raw)
+        problem = schema_problem(raw)
         if problem:
             self.fail(problem)
         try:
@@ -781,97 +773,6 @@ class _Reader:
         else:
             self.fail(f"{where}.type {kind!r} (expected point, spot or directional)")
         self.content.lights.append(item)
-
-
-# The JSON types of the fields this reader uses (checked before pygltflib converts them, so
-# that a wrong type is named by its field): "int", "num", "str", "bool", "obj", "ints", "nums".
-_SCHEMA = {
-    "accessors": {"bufferView": "int", "byteOffset": "int", "componentType": "int", "normalized": "bool",
-                  "count": "int", "type": "str", "sparse": "obj"},
-    "bufferViews": {"buffer": "int", "byteOffset": "int", "byteLength": "int", "byteStride": "int"},
-    "buffers": {"uri": "str", "byteLength": "int"},
-    "nodes": {"mesh": "int", "skin": "int", "camera": "int", "children": "ints", "matrix": "nums",
-              "translation": "nums", "rotation": "nums", "scale": "nums", "weights": "nums", "name": "str",
-              "extensions": "obj"},
-    "meshes": {"primitives": "objs", "weights": "nums", "name": "str"},
-    "cameras": {"type": "str", "perspective": "obj", "orthographic": "obj", "name": "str"},
-    "scenes": {"nodes": "ints"},
-    "materials": {"alphaMode": "str", "alphaCutoff": "num", "pbrMetallicRoughness": "obj", "doubleSided": "bool"},
-    "textures": {"sampler": "int", "source": "int"},
-    "images": {"uri": "str", "bufferView": "int", "mimeType": "str"},
-    "samplers": {"wrapS": "int", "wrapT": "int", "magFilter": "int", "minFilter": "int"},
-}
-_NESTED = {
-    ("cameras", "perspective"): {"yfov": "num", "aspectRatio": "num", "znear": "num", "zfar": "num"},
-    ("cameras", "orthographic"): {"xmag": "num", "ymag": "num", "znear": "num", "zfar": "num"},
-    ("meshes", "primitives"): {"attributes": "obj", "indices": "int", "mode": "int", "material": "int",
-                               "targets": "objs", "extensions": "obj"},
-    ("accessors", "sparse"): {"count": "int", "indices": "obj", "values": "obj"},
-}
-_KIND_NAMES = {"int": "an integer", "num": "a number", "str": "a string", "bool": "true or false",
-               "obj": "an object", "ints": "a list of integers", "nums": "a list of numbers",
-               "objs": "a list of objects", "strs": "a list of names"}
-
-
-def _kind_ok(value, kind: str) -> bool:
-    if kind == "int":
-        return _is_int(value)
-    if kind == "num":
-        return _is_number(value)
-    if kind == "str":
-        return isinstance(value, str)
-    if kind == "bool":
-        return isinstance(value, bool)
-    if kind == "obj":
-        return isinstance(value, dict)
-    item = {"ints": _is_int, "nums": _is_number, "objs": lambda x: isinstance(x, dict),
-            "strs": lambda x: isinstance(x, str)}[kind]
-    return isinstance(value, list) and all(item(x) for x in value)
-
-
-def _fields_problem(obj: dict, schema: dict, where: str) -> str | None:
-    for key, kind in schema.items():
-        if key in obj and obj[key] is not None and not _kind_ok(obj[key], kind):
-            return f"{where}.{key} is not {_KIND_NAMES[kind]} (got {json.dumps(obj[key])[:40]})"
-    return None
-
-
-def _schema_problem(raw: dict) -> str | None:
-    """The first field of a wrong JSON type, as 'accessors[1].count is not an integer'."""
-    top = {"scene": "int", "extensionsUsed": "strs", "extensionsRequired": "strs", "extensions": "obj",
-           "asset": "obj"}
-    for key, kind in top.items():
-        if key in raw and not _kind_ok(raw[key], kind):
-            return f"{key} is not {_KIND_NAMES[kind]}"
-    for section, schema in _SCHEMA.items():
-        items = raw.get(section)
-        if items is None:
-            continue
-        if not isinstance(items, list):
-            return f"{section} is not a list"
-        for i, obj in enumerate(items):
-            where = f"{section}[{i}]"
-            if not isinstance(obj, dict):
-                return f"{where} is not an object"
-            problem = _fields_problem(obj, schema, where)
-            if problem:
-                return problem
-            for (sec, key), nested in _NESTED.items():
-                if sec != section or obj.get(key) is None:
-                    continue
-                for k, sub in enumerate(obj[key] if isinstance(obj[key], list) else [obj[key]]):
-                    sub_where = f"{where}.{key}" + (f"[{k}]" if isinstance(obj[key], list) else "")
-                    problem = _fields_problem(sub, nested, sub_where)
-                    if problem:
-                        return problem
-            sparse = obj.get("sparse") if section == "accessors" else None
-            for part in ("indices", "values"):
-                if isinstance(sparse, dict) and isinstance(sparse.get(part), dict):
-                    problem = _fields_problem(sparse[part], {"bufferView": "int", "byteOffset": "int",
-                                                             "componentType": "int"}, f"{where}.sparse.{part}")
-                    if problem:
-                        return problem
-    return None
 
 
 def _to_float(raw: np.ndarray, normalized: bool) -> np.ndarray:
