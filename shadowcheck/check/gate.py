@@ -50,6 +50,8 @@ from shadowcheck.console import make_console
 from shadowcheck.errors import InputError
 from shadowcheck.metrics import names as metric_names
 from shadowcheck.model.options import VIEW_OPTIONS, ao_run_configs
+from shadowcheck.model.scene_params import from_toml
+from shadowcheck.model.scene_params import merged as merged_params
 from shadowcheck.pipeline.ao import run_ao
 from shadowcheck.pipeline.outputs import write_run
 from shadowcheck.pipeline.reference_store import ReferenceStore
@@ -73,8 +75,9 @@ CHECK_METRICS = {"shadow": tuple(dict.fromkeys(KNOWN_METRICS["shadow"] + KNOWN_M
                                                + KNOWN_METRICS["volumes"])),  # volumes: a shadow-volume run's cost
                  "ao": KNOWN_METRICS["ao"]}
 
-CHECK_KEYS = ("name", "kind", "scene", "sensor", "light", "width", "height", "config", "thresholds")
-DEFAULT_KEYS = ("kind", "scene", "sensor", "light", "width", "height", "config", "thresholds")
+CHECK_KEYS = ("name", "kind", "scene", "sensor", "light", "width", "height", "config", "thresholds", "defines",
+              "search_path")
+DEFAULT_KEYS = ("kind", "scene", "sensor", "light", "width", "height", "config", "thresholds", "defines", "search_path")
 TOP_KEYS = ("reference", "defaults", "check")
 
 _THRESHOLD = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_.]*)\s*(<=|>=|==|<|>)\s*(\S+)\s*$")
@@ -208,7 +211,12 @@ def load_config(path=None, cwd=None) -> CheckConfig:
         bad = sorted(set(entry) - set(CHECK_KEYS))
         if bad:
             raise InputError(f"{where}.{bad[0]}: unknown key (known: {', '.join(CHECK_KEYS)})")
-        merged = {**{k: v for k, v in defaults.items() if k not in ("config", "thresholds")}, **entry}
+        merged = {**{k: v for k, v in defaults.items() if k not in ("config", "thresholds", "defines", "search_path")},
+                  **entry}
+        # -D / -a: the check's own over [defaults]' (defines by name; its folders searched first)
+        params = merged_params(from_toml(defaults.get("defines"), defaults.get("search_path"),
+                                         f"{file}: {prefix}defaults", str(base)),
+                               from_toml(entry.get("defines"), entry.get("search_path"), where, str(base)))
         dcfg, ecfg = defaults.get("config", {}), entry.get("config", {})
         if not isinstance(dcfg, dict):
             raise InputError(f"{file}: {prefix}defaults.config: must be a table of shadow-map options")
@@ -261,7 +269,8 @@ def load_config(path=None, cwd=None) -> CheckConfig:
         if name in names:
             raise InputError(f"{where}.name: {name!r} is used by another check")
         names.add(name)
-        checks.append(CheckSpec(i, name, kind, scene, scene_text, sensor, light, width, height, config, thresholds))
+        checks.append(CheckSpec(i, name, kind, scene, scene_text, sensor, light, width, height, config, thresholds,
+                                params))
     if not checks:
         raise InputError(f"{file}: no [[{prefix}check]] entries")
     ref_path = None
@@ -357,11 +366,11 @@ class Runner:
             self.last = None  # (check name, run)
 
         def _scene(self, spec: CheckSpec):
-            key = str(spec.scene)
+            key = (str(spec.scene), spec.params.key())
             if key not in self.scenes:
                 from shadowcheck.truth.loader import load_scene  # mitsuba/drjit
 
-                self.scenes[key] = load_scene(display_path(spec.scene))
+                self.scenes[key] = load_scene(display_path(spec.scene), params=spec.params)
             return self.scenes[key]
 
         def _gl(self):
@@ -409,7 +418,7 @@ class Runner:
 
 def command_for(spec: CheckSpec, record: dict | None, reference: Path | None) -> str:
     base = {"scene": display_path(spec.scene), "sensor": spec.sensor, "light": spec.light, "kind": spec.kind,
-            "config": spec.config}
+            "config": spec.config, **spec.params.as_record()}
     if record:
         base.update({"width": record.get("width"), "height": record.get("height")})
     else:

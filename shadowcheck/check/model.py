@@ -11,6 +11,8 @@ import operator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from shadowcheck.model.scene_params import NO_PARAMS, SceneParams
+
 OPERATORS = {"<=": operator.le, "<": operator.lt, ">=": operator.ge, ">": operator.gt, "==": operator.eq}
 
 
@@ -52,6 +54,7 @@ class CheckSpec:
     height: int | None
     config: dict
     thresholds: list[Threshold]
+    params: SceneParams = NO_PARAMS  # the scene's -D values and -a folders ([defaults] under the check's own)
 
     @property
     def where(self) -> str:

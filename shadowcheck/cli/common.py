@@ -16,8 +16,48 @@ def python_warning(message, category, filename, lineno, file=None, line=None):
     pending_warnings.append(f"{category.__name__}: {str(message).splitlines()[0]} ({os.path.basename(filename)}:{lineno})")
 
 
+_SCENE_PARAMS = "shadowcheck.scene_params"  # click context meta key: the -D / -a of this command
+
+
+def _remember(name):
+    def callback(ctx, param, value):
+        if name == "defines":  # a bad spelling fails before any work (one line, exit 2)
+            from shadowcheck.model.scene_params import parse_define
+
+            for text in value or ():
+                parse_define(text)
+        ctx.meta.setdefault(_SCENE_PARAMS, {})[name] = tuple(value or ())
+        return value
+
+    return callback
+
+
+def scene_param_options(f):
+    """Mitsuba's scene flags: -D name=value (repeatable) and -a/--search-path DIR (repeatable).
+    Not passed to the command function: `load_scene_for_command` (and `load`) read them from
+    the click context, so every command that takes a scene gets them from `scene_arg`."""
+    f = click.option("-a", "--search-path", "search_path", multiple=True, expose_value=False, is_eager=True,
+                     callback=_remember("search_path"), metavar="DIR",
+                     help="Also look for the scene's files (meshes, textures, includes) in DIR, after the "
+                          "scene's folder (repeatable; Mitsuba's -a).")(f)
+    f = click.option("-D", "defines", multiple=True, expose_value=False, is_eager=True,
+                     callback=_remember("defines"), metavar="NAME=VALUE",
+                     help="Scene parameter: $NAME in the scene file becomes VALUE (repeatable; Mitsuba's -D).")(f)
+    return f
+
+
 def scene_arg(f):
-    return click.argument("scene", type=click.Path(dir_okay=False))(f)
+    """The SCENE argument and its -D / -a flags (`scene_param_options`)."""
+    return scene_param_options(click.argument("scene", type=click.Path(dir_okay=False))(f))
+
+
+def command_scene_params():
+    """The SceneParams of the running command's -D / -a flags (none outside a command)."""
+    from shadowcheck.model.scene_params import from_cli
+
+    ctx = click.get_current_context(silent=True)
+    given = ctx.meta.get(_SCENE_PARAMS, {}) if ctx is not None else {}
+    return from_cli(given.get("defines", ()), given.get("search_path", ()))
 
 
 def schema_options(schema, *, only=None, rename=None, dest=None):
@@ -78,13 +118,21 @@ def force_option(f):
                              "this command writes there, leave the others.")(f)
 
 
-def load(path):
+def load_scene_for_command(path, params=None):
+    """Load a command's scene with its -D / -a flags (`command_scene_params`, or `params`),
+    queueing the loader's warnings (dropped triangles, -D names the scene does not use)."""
     from shadowcheck.truth.loader import load_scene_with_report
 
-    scene, report = load_scene_with_report(path)
+    params = command_scene_params() if params is None else params
+    scene, report = load_scene_with_report(path, params=params)
     if report.total_dropped:
         warn(f"{scene.path}: dropped {report.total_dropped} zero-area triangles")
+    for name in report.unused_defines:
+        warn(f"{scene.path}: -D {name}: the scene does not use ${name}")
     return scene
+
+
+load = load_scene_for_command  # the name the commands import
 
 
 def warn(message):

@@ -386,12 +386,15 @@ def ao_run_configs(values: dict, spelling: Spelling | None = None) -> tuple["Con
 
 
 def reproduce_command(command: str, scene: str, schema: OptionSet, config: dict, *, sensor: int = 0,
-                      light: int | None = None, width: int | None = None, height: int | None = None) -> str:
+                      light: int | None = None, width: int | None = None, height: int | None = None,
+                      scene_params=None) -> str:
     """The shell command that reruns one run: `shadowcheck COMMAND SCENE` with the view
-    and every option of `config` explicit (spelled as `schema` declares them)."""
+    and every option of `config` explicit (spelled as `schema` declares them); scene_params
+    (`model.scene_params.SceneParams`): the scene's `-D` / `-a` flags."""
     import shlex
 
-    words = ["shadowcheck", command, str(scene), "--sensor", str(sensor)]
+    words = ["shadowcheck", command, str(scene), *(scene_params.command_args() if scene_params else ()),
+             "--sensor", str(sensor)]
     if light is not None:
         words += ["--light", str(light)]
     for name, value in (("width", width), ("height", height)):

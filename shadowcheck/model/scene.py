@@ -18,6 +18,8 @@ from functools import cached_property
 
 import numpy as np
 
+from shadowcheck.model.scene_params import NO_PARAMS, SceneParams
+
 VIEW_KINDS = ("perspective", "orthographic")
 #: How a cut-out's opacity texture is addressed outside [0, 1) (Mitsuba's bitmap `wrap_mode`).
 CUTOUT_WRAPS = ("repeat", "mirror", "clamp")
@@ -440,6 +442,9 @@ class Scene:
     ignored_emitters: tuple[str, ...] = ()
     origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
     content_hash: str = ""
+    #: the -D values and -a folders it was loaded with (model/scene_params.py): records and
+    #: reproducing commands carry them
+    params: SceneParams = NO_PARAMS
 
     def triangles(self) -> tuple[np.ndarray, np.ndarray]:
         """All triangles: (N, 3, 3) float32 corners and (N,) int32 shape ids."""

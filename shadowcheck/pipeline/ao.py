@@ -89,6 +89,7 @@ def result_record(scene: Scene, sensor: int, view: View, ssao: SSAOConfig, truth
     record = {
         "scene": scene.path,
         "scene_hash": scene.content_hash,
+        **scene.params.as_record(),  # scene_defines / scene_search_path, when given
         "sensor": sensor,
         "width": view.width,
         "height": view.height,

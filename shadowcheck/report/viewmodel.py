@@ -268,7 +268,17 @@ def command_for(row: dict) -> str:
     schema = AO_RUN_OPTIONS if ao else area_run_options()
     return reproduce_command("ao" if ao else "compare", row.get("scene", "SCENE"), schema,
                              cfg, sensor=row.get("sensor", 0), light=None if ao else row.get("light", 0),
-                             width=row.get("width"), height=row.get("height"))
+                             width=row.get("width"), height=row.get("height"), scene_params=record_scene_params(row))
+
+
+def record_scene_params(row: dict):
+    """The SceneParams a record names (`scene_defines`, `scene_search_path`), or None."""
+    from shadowcheck.model.scene_params import SceneParams
+
+    defines = row.get("scene_defines") if isinstance(row.get("scene_defines"), dict) else {}
+    folders = row.get("scene_search_path") if isinstance(row.get("scene_search_path"), list) else []
+    params = SceneParams(tuple(sorted((str(k), str(v)) for k, v in defines.items())), tuple(str(p) for p in folders))
+    return params or None
 
 
 def group_key(row: dict) -> tuple:

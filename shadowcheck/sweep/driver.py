@@ -38,7 +38,7 @@ from shadowcheck.pipeline.shadow import DEFAULT_LIGHT_MODEL, raster_light, selec
 from shadowcheck.sweep import pareto
 from shadowcheck.sweep.executors import InlineExecutor, check_executor_args, make_executor
 from shadowcheck.sweep.run_kinds import RunKind, _resolve, available_kinds
-from shadowcheck.sweep.runs import DEFAULT_LOADER, Run, run_id
+from shadowcheck.sweep.runs import DEFAULT_LOADER, Run, load_with_params, run_id, scene_cache_key
 from shadowcheck.sweep.sweep_file import Sweep, load_sweep
 from shadowcheck.sweep.worker import prime_worker_scenes, run_task, truth_task
 
@@ -50,7 +50,7 @@ from shadowcheck.sweep.worker import prime_worker_scenes, run_task, truth_task
 class Plan:
     sweep: Sweep
     runs: list[Run]
-    scenes: dict  # absolute path -> Scene
+    scenes: dict  # runs.scene_cache_key(entry) (absolute path, -D / -a) -> Scene
     load_seconds: float = 0.0
     #: (method, light kind) -> combinations left out because the method does not apply to the light
     inapplicable: dict = field(default_factory=dict)
@@ -78,9 +78,10 @@ def plan_sweep(sweep: Sweep, *, loader: str = DEFAULT_LOADER) -> Plan:
     for i, entry in enumerate(sweep.scenes):
         where = f"{sweep.path}: scenes[{i}]"
         try:
-            if entry.path not in scenes:
-                scenes[entry.path] = load(entry.path, name=entry.label)
-            scene = scenes[entry.path]
+            scene_key = scene_cache_key(entry)
+            if scene_key not in scenes:
+                scenes[scene_key] = load_with_params(load, entry.path, entry.label, entry.params)
+            scene = scenes[scene_key]
             _check_indices(scene, entry, where)
             sensors = entry.sensors if entry.sensors is not None else tuple(range(len(scene.views)))
             for kind_name, configs in sweep.configs.items():
@@ -115,7 +116,7 @@ def plan_sweep(sweep: Sweep, *, loader: str = DEFAULT_LOADER) -> Plan:
                                 continue
                             key = kind.truth_key(scene, view, light, cfg)
                             runs.append(Run(rid, kind_name, entry.label, entry.path, scene.content_hash, sensor, li,
-                                            view.width, view.height, cfg, key))
+                                            view.width, view.height, cfg, key, entry.params))
         except InputError as exc:
             message = str(exc)
             raise InputError(message if message.startswith(where) else f"{where}: {message}") from None

@@ -121,7 +121,7 @@ class ShadowKind(RunKind):
 
         # the area-light options appear only when the configuration holds them (not at their defaults)
         return reproduce_command("compare", run.scene, compare.AREA_RUN_OPTIONS, run.config, sensor=run.sensor,
-                                 light=run.light, width=run.width, height=run.height)
+                                 light=run.light, width=run.width, height=run.height, scene_params=run.params)
 
 
 SHADOW = ShadowKind()
@@ -174,7 +174,7 @@ class AOKind(RunKind):
         from shadowcheck.model.options import AO_RUN_OPTIONS, reproduce_command
 
         return reproduce_command("ao", run.scene, AO_RUN_OPTIONS, run.config, sensor=run.sensor, width=run.width,
-                                 height=run.height)
+                                 height=run.height, scene_params=run.params)
 
 
 AO = AOKind()

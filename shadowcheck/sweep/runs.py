@@ -7,6 +7,8 @@ import json
 import os
 from dataclasses import dataclass
 
+from shadowcheck.model.scene_params import NO_PARAMS, SceneParams
+
 DEFAULT_LOADER = "shadowcheck.truth.loader:load_scene"
 
 
@@ -25,12 +27,32 @@ class Run:
     height: int
     config: dict
     truth_key: str
+    params: SceneParams = NO_PARAMS  # the scene's -D values and -a folders
 
     def payload(self, store_root: str, loader: str, kind_ref: str) -> dict:
         return {"run_id": self.run_id, "kind": self.kind, "kind_ref": kind_ref, "scene": self.scene,
                 "scene_path": self.scene_path, "scene_hash": self.scene_hash, "sensor": self.sensor,
                 "light": self.light, "width": self.width, "height": self.height, "config": self.config,
-                "truth_key": self.truth_key, "store": store_root, "loader": loader}
+                "truth_key": self.truth_key, "store": store_root, "loader": loader,
+                "scene_defines": [list(d) for d in self.params.defines],
+                "scene_search_path": list(self.params.search_path)}
+
+
+def payload_params(payload: dict) -> SceneParams:
+    """The SceneParams a task payload carries (`Run.payload`)."""
+    return SceneParams(tuple(tuple(d) for d in payload.get("scene_defines", ())),
+                       tuple(payload.get("scene_search_path", ())))
+
+
+def scene_cache_key(entry) -> tuple:
+    """How a sweep's loaded scenes are keyed: one file with other -D values is another scene."""
+    return (entry.path, entry.params.key())
+
+
+def load_with_params(load, path: str, label: str, params: SceneParams):
+    """Call a sweep loader ("module:function"), with params only when there are any (a custom
+    loader of the old signature keeps working for scenes without -D / -a)."""
+    return load(path, name=label, params=params) if params else load(path, name=label)
 
 
 def run_id(kind: str, scene_path: str, scene_hash: str, sensor: int, light, width: int, height: int,

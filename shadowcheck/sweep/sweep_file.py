@@ -17,21 +17,25 @@ except ModuleNotFoundError:  # Python 3.10
 from shadowcheck.errors import InputError
 from shadowcheck.files import display_path
 from shadowcheck.model.options import VIEW_OPTIONS
+from shadowcheck.model.scene_params import NO_PARAMS, SceneParams, from_toml, merged
 from shadowcheck.sweep.run_kinds import available_kinds
 
-TOP_LEVEL_KEYS = ("name", "description", "scenes", "sensors", "lights", "width", "height")
+TOP_LEVEL_KEYS = ("name", "description", "scenes", "sensors", "lights", "width", "height", "defines", "search_path")
+SCENE_KEYS = ("path", "sensors", "lights", "defines", "search_path")
 
 
 @dataclass(frozen=True)
 class SceneEntry:
     """One scene of a sweep. path: absolute; label: how rows and messages name it
     (relative to the working directory when inside it). sensors / lights: indices,
-    or None for every sensor / every shadow-casting light."""
+    or None for every sensor / every shadow-casting light. params: the scene's -D values
+    and -a folders (the file's top-level `defines` / `search_path` under the entry's own)."""
 
     path: str
     label: str
     sensors: tuple[int, ...] | None = (0,)
     lights: tuple[int, ...] | None = (0,)
+    params: SceneParams = NO_PARAMS
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,7 @@ def parse_sweep(data: dict, *, where: str = "<sweep>", base: Path | None = None)
                          f"{', '.join(TOP_LEVEL_KEYS + tuple(kinds))})")
     sensors = _indices(data.get("sensors", [0]), where, "sensors")
     lights = _indices(data.get("lights", [0]), where, "lights")
+    top_params = from_toml(data.get("defines"), data.get("search_path"), where, str(base))
     scenes_in = data.get("scenes")
     if isinstance(scenes_in, (str, dict)):
         scenes_in = [scenes_in]
@@ -96,9 +101,9 @@ def parse_sweep(data: dict, *, where: str = "<sweep>", base: Path | None = None)
             entry = {"path": entry}
         if not isinstance(entry, dict) or not isinstance(entry.get("path"), str):
             raise InputError(f"{w}: expected a path or a table with path = \"...\"")
-        extra = set(entry) - {"path", "sensors", "lights"}
+        extra = set(entry) - set(SCENE_KEYS)
         if extra:
-            raise InputError(f"{w}: unknown key(s) {', '.join(sorted(extra))} (allowed: path, sensors, lights)")
+            raise InputError(f"{w}: unknown key(s) {', '.join(sorted(extra))} (allowed: {', '.join(SCENE_KEYS)})")
         p = (base / entry["path"]).resolve()
         if not p.is_file():
             raise InputError(f"{w}: no such scene file: {entry['path']} (relative to {display_path(base)})")
@@ -106,6 +111,7 @@ def parse_sweep(data: dict, *, where: str = "<sweep>", base: Path | None = None)
             path=str(p), label=display_path(p),
             sensors=_indices(entry["sensors"], w, "sensors") if "sensors" in entry else sensors,
             lights=_indices(entry["lights"], w, "lights") if "lights" in entry else lights,
+            params=merged(top_params, from_toml(entry.get("defines"), entry.get("search_path"), w, str(base))),
         ))
     configs = {}
     for name, kind in kinds.items():

@@ -12,7 +12,7 @@ import threading
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.shadow import select
 from shadowcheck.sweep.run_kinds import _resolve
-from shadowcheck.sweep.runs import DEFAULT_LOADER
+from shadowcheck.sweep.runs import DEFAULT_LOADER, load_with_params, payload_params, scene_cache_key
 
 _local = threading.local()
 
@@ -28,10 +28,11 @@ def _state():
 
 def _worker_scene(payload):
     st = _state()
-    key = (payload["scene_path"], payload["scene"], payload["loader"])
+    params = payload_params(payload)
+    key = (payload["scene_path"], payload["scene"], payload["loader"], params.key())
     scene = st.scenes.get(key)
     if scene is None:
-        scene = _resolve(payload["loader"])(payload["scene_path"], name=payload["scene"])
+        scene = load_with_params(_resolve(payload["loader"]), payload["scene_path"], payload["scene"], params)
         st.scenes[key] = scene
     if scene.content_hash != payload["scene_hash"]:
         raise RuntimeError(f"{payload['scene']}: the scene changed while the sweep ran (content hash differs)")
@@ -42,9 +43,9 @@ def prime_worker_scenes(plan, loader: str = DEFAULT_LOADER) -> None:
     """Give this thread's worker cache the scenes the driver loaded (inline runs)."""
     st = _state()
     for entry in plan.sweep.scenes:
-        scene = plan.scenes.get(entry.path)
+        scene = plan.scenes.get(scene_cache_key(entry))
         if scene is not None:
-            st.scenes[(entry.path, entry.label, loader)] = scene
+            st.scenes[(entry.path, entry.label, loader, entry.params.key())] = scene
 
 
 def _worker_gl():

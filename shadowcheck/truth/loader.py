@@ -46,17 +46,21 @@ import numpy as np
 from shadowcheck.errors import InputError
 from shadowcheck.lights import LIGHT_KINDS
 from shadowcheck.model.options import MAX_IMAGE_SIDE
+from shadowcheck.model.scene_params import NO_PARAMS, SceneParams
 from shadowcheck.model.scene import VIEW_KINDS, AreaEmitter, Light, Mesh, Scene, View, area_light, hash_with_cutouts
-from shadowcheck.model.tessellate import ANALYTIC_SHAPES, TESSELLATION_VERSION, transform_mesh, unit_shape
+from shadowcheck.truth import scene_tree
+from shadowcheck.model.tessellate import (ANALYTIC_SHAPES, CURVE_SHAPES, TESSELLATION_VERSION, curve_tubes,
+                                          transform_mesh, unit_shape)
 
 log = logging.getLogger(__name__)
 
 MESH_FILE_SHAPES = ("ply", "obj", "serialized")
 MESH_SHAPES = MESH_FILE_SHAPES + ("rectangle", "cube")
-SUPPORTED_SHAPES = MESH_SHAPES + ANALYTIC_SHAPES
+# shapegroup / instance never reach Mitsuba's instantiation: truth/scene_tree.py flattens them
+SUPPORTED_SHAPES = MESH_SHAPES + ANALYTIC_SHAPES + CURVE_SHAPES + ("shapegroup", "instance")
 SUPPORTED_SENSORS = VIEW_KINDS
 SUPPORTED_EMITTERS = tuple(LIGHT_KINDS)  # the registered light kinds (shadowcheck.lights)
-AREA_EMITTER_SHAPES = SUPPORTED_SHAPES  # every shape we tessellate can carry an area emitter
+AREA_EMITTER_SHAPES = MESH_SHAPES + ANALYTIC_SHAPES  # every surface we tessellate can carry an area emitter
 IGNORED_EMITTERS = ("constant", "envmap")
 MIN_FILM_SIZE, MAX_FILM_SIZE = 1, MAX_IMAGE_SIDE
 MITSUBA_DEFAULT_FILM = (768, 576)  # hdrfilm's width/height when the file gives none
@@ -80,6 +84,7 @@ _SHAPE_CLASSES = {
     "Instance": "instance",
     "ShapeGroup": "shapegroup",
     "BSplineCurve": "bsplinecurve",
+    "BSpline": "bsplinecurve",
     "LinearCurve": "linearcurve",
     "SDFGrid": "sdfgrid",
     "Ellipsoids": "ellipsoids",
@@ -103,31 +108,34 @@ class LoadReport:
     dropped_degenerate: per shape id, how many zero-area triangles were dropped.
     files: every file that went into the content hash (the XML, its includes and
     each referenced file), as absolute paths. seconds: wall time of the load.
+    unused_defines: the -D names no parsed file mentions as $name (not in the hash).
     """
 
     dropped_degenerate: tuple[int, ...]
     files: tuple[str, ...]
     seconds: float
+    unused_defines: tuple[str, ...] = ()
 
     @property
     def total_dropped(self) -> int:
         return int(sum(self.dropped_degenerate))
 
 
-def load_scene(source, *, name: str | None = None) -> Scene:
+def load_scene(source, *, name: str | None = None, params: SceneParams | None = None) -> Scene:
     """Load a Mitsuba scene (path to an XML file, or a Mitsuba scene dict).
 
     name: what messages call a dict source (default '<dict>'); a path is named
-    as given. Raises `InputError` (one line) on any bad input. Dropped zero-area
+    as given. params: Mitsuba's -D values and -a folders (`model.scene_params`). Raises `InputError` (one line) on any bad input. Dropped zero-area
     triangles are logged as a warning (`load_scene_with_report` returns them instead).
     """
-    scene, report = load_scene_with_report(source, name=name)
+    scene, report = load_scene_with_report(source, name=name, params=params)
     if report.total_dropped:
         log.warning("%s: dropped %d zero-area triangles", scene.path, report.total_dropped)
     return scene
 
 
-def load_scene_with_report(source, *, name: str | None = None) -> tuple[Scene, LoadReport]:
+def load_scene_with_report(source, *, name: str | None = None,
+                           params: SceneParams | None = None) -> tuple[Scene, LoadReport]:
     """`load_scene`, also returning a `LoadReport` (dropped triangles, hashed files)."""
     if not isinstance(source, dict) and os.fspath(source).lower().endswith((".gltf", ".glb")):
         return _load_gltf(source, name)  # shadowcheck.formats.gltf.EXTENSIONS
@@ -138,7 +146,7 @@ def load_scene_with_report(source, *, name: str | None = None) -> tuple[Scene, L
     mi = variant.mitsuba()
     message = None
     try:
-        scene, report = _Loader(mi, source, name).run()
+        scene, report = _Loader(mi, source, name, params or NO_PARAMS).run()
     except InputError as exc:
         # Re-raised below, outside this block, so that no traceback keeps Mitsuba objects alive.
         message = str(exc)
@@ -146,7 +154,7 @@ def load_scene_with_report(source, *, name: str | None = None) -> tuple[Scene, L
         release_memory()
     if message is not None:
         raise InputError(message)
-    report = LoadReport(report.dropped_degenerate, report.files, time.perf_counter() - t0)
+    report = LoadReport(report.dropped_degenerate, report.files, time.perf_counter() - t0, report.unused_defines)
     return scene, report
 
 
@@ -230,8 +238,11 @@ def _one_line(text: str, replacements: dict[str, str] | None = None) -> str:
 
 
 class _Loader:
-    def __init__(self, mi, source, name):
+    def __init__(self, mi, source, name, params: SceneParams = NO_PARAMS):
         self.mi = mi
+        self.params = params
+        self.unused_defines: tuple[str, ...] = ()
+        self.tree = scene_tree.TreeEdits()
         if isinstance(source, dict):
             self.is_dict = True
             self.label = name or "<dict>"
@@ -307,6 +318,11 @@ class _Loader:
             kind = "unknown property"
         else:
             kind = f"Mitsuba could not {stage} the scene"
+        missing = re.search(r"undefined parameter: \$(\w+)", msg)
+        if missing:
+            kind = "missing scene parameter"
+            msg = re.sub(r"undefined parameter: \$\w+.*$", f"${missing.group(1)} has no value (give it with -D "
+                         f"{missing.group(1)}=VALUE, or a <default> in the file)", msg)
         located = self._LOCATED.match(msg)
         if located:
             where, msg = located.groups()
@@ -326,9 +342,29 @@ class _Loader:
         # No merging of meshes / identical objects: each shape keeps its own id, in file order.
         cfg.merge_meshes = False
         cfg.merge_equivalent = False
+        # -D values no file uses are reported (LoadReport.unused_defines), not fatal: one sweep's
+        # defines serve scenes that use different parameters.
+        cfg.unused_parameters = mi.LogLevel.Debug
         digest = hashlib.sha256()
         digest.update(f"shadowcheck-scene tessellation={TESSELLATION_VERSION}\n".encode())
+        # Like mi.load_file: relative file names resolve against the scene's folder first, then
+        # the -a folders (Mitsuba's own order for `mitsuba -a DIR scene.xml`).
+        saved = mi.file_resolver()
+        resolver = mi.FileResolver(saved)
+        resolver.prepend(self.folder)
+        for folder in self.params.search_path:
+            resolver.append(folder)
+        mi.set_file_resolver(resolver)
+        try:
+            return self._run(cfg, digest)
+        finally:
+            mi.set_file_resolver(saved)
+
+    def _run(self, cfg, digest) -> tuple[Scene, LoadReport]:
+        mi = self.mi
         if self.is_dict:
+            if self.params.defines:
+                self.fail(f"{self.label}: -D parameters apply to scene files (a dict has no $name to substitute)")
             digest.update(_canonical(self.source).encode())
             try:
                 self.state = mi.parser.parse_dict(cfg, self.source)
@@ -344,30 +380,36 @@ class _Loader:
                 data = fh.read()
             self._check_well_formed(data, self.label)
             try:
-                self.state = mi.parser.parse_file(cfg, self.path)
+                self.state = mi.parser.parse_file(cfg, self.path, **self.params.as_dict())
             except Exception as exc:  # noqa: BLE001
                 self.mitsuba_error(exc, "parse")
+            texts = []
             for f in self.state.files:  # the XML itself and every <include>, in parse order
                 f = str(f)
                 with open(f, "rb") as fh:
                     # named relative to the scene's folder, so that moving the folder keeps the hash
                     name = "" if f == self.path else os.path.relpath(f, self.folder).replace(os.sep, "/")
                     digest.update(b"xml\0" + name.encode() + b"\0")
-                    digest.update(fh.read())
+                    texts.append(fh.read())
+                    digest.update(texts[-1])
                 self.hashed_files.append(f)
-        self._check_nodes(digest)
-        # Like mi.load_file: relative file names resolve against the scene's folder first.
-        saved = mi.file_resolver()
-        resolver = mi.FileResolver(saved)
-        resolver.prepend(self.folder)
-        mi.set_file_resolver(resolver)
+            # The -D values the files use are part of the content (the XML text alone is not).
+            used = [(k, v) for k, v in self.params.defines if any(f"${k}".encode() in t for t in texts)]
+            self.unused_defines = tuple(k for k, _ in self.params.defines if k not in dict(used))
+            if used:  # (nothing added without them: a scene's hash, and its stored truth, stay as they were)
+                digest.update(b"defines\0" + json.dumps(used).encode())
         try:
             mi.parser.transform_all(cfg, self.state)
+        except Exception as exc:  # noqa: BLE001
+            self.mitsuba_error(exc, "load")
+        if self.state.nodes[0].type == mi.ObjectType.Scene:  # what a shadow validator loads (truth/scene_tree.py)
+            scene_tree.keep_visibility_only(mi, self.state, self.tree)
+            scene_tree.flatten_instances(mi, self.state, self.tree, self.where)
+        self._check_nodes(digest)
+        try:
             obj = mi.parser.instantiate(cfg, self.state)
         except Exception as exc:  # noqa: BLE001
             self.mitsuba_error(exc, "load")
-        finally:
-            mi.set_file_resolver(saved)
         if not isinstance(obj, mi.Scene):
             self.fail(f"{self.label}: the root element is not a <scene> (got {_class_name(obj)})")
         try:
@@ -418,15 +460,20 @@ class _Loader:
         messages with line numbers), and hash every referenced file."""
         mi = self.mi
         OT = mi.ObjectType
-        shapes = -1  # the shape's number in file order
+        # shape ids: the scene's geometry in file order (instances at their place; group members,
+        # shapegroups and the stubs of truth/scene_tree.py are no shape of their own)
+        slot_of = {n: sid for sid, (_, n) in enumerate(self.tree.slots)}
+        self.shape_nodes = [n for _, n in self.tree.slots]
+        field_of = {c: (n.props.plugin_name(), key) for n in self.state.nodes for key, c in scene_tree.children(mi, n)}
         for index, node in enumerate(self.state.nodes):
             props = node.props
-            shapes += node.type == OT.Shape
+            shapes = slot_of.get(index, -1)  # the shape's number in file order
             plugin = props.plugin_name()
             ident = props.id()
+            if node.type == OT.Shape and index in self.tree.members:
+                ident = ""  # a group member's marker id is no name of the user's
             what = f" '{ident}'" if ident else ""
-            if node.type == OT.Shape:
-                self.shape_nodes.append(index)
+            if node.type == OT.Shape and index in slot_of:
                 area = self._area_child(node)
                 if area is not None:
                     self.area_nodes[index] = area
@@ -466,7 +513,9 @@ class _Loader:
             if "filename" in props and props.type("filename") == mi.Properties.Type.String:
                 ref = _peek(props, "filename")
                 is_mesh = node.type == OT.Shape and plugin in MESH_FILE_SHAPES
-                kind = "mesh file" if is_mesh else "file"
+                kind = "mesh file" if is_mesh else "curve file" if plugin in CURVE_SHAPES else "file"
+                if node.type == OT.Texture and index in field_of:  # a texture that matters: name its field
+                    kind = "{} {} texture file".format(*field_of[index])
                 found = self._resolve(ref, node, kind)
                 try:
                     with open(found, "rb") as fh:
@@ -479,7 +528,8 @@ class _Loader:
                     if problem:
                         mesh = ref if self.is_dict else self._display(found)
                         name = ident or f"{plugin}_{shapes}"  # the name _extract gives the shape
-                        self.fail(f"{self.where(node)}: shape {shapes} ('{name}'): {mesh}: {problem}")
+                        which = f"shape {shapes} ('{name}')" if shapes >= 0 else f"shapegroup member ({plugin})"
+                        self.fail(f"{self.where(node)}: {which}: {mesh}: {problem}")
                 digest.update(b"ref\0" + ref.encode() + b"\0")
                 digest.update(data)
                 self.hashed_files.append(found)
@@ -504,33 +554,30 @@ class _Loader:
     # -- extraction
 
     def _extract(self, mscene, content_hash: str) -> tuple[Scene, LoadReport]:
-        mi = self.mi
         raw = []  # (name, plugin, vertices float64 world, faces int64)
-        for i, shape in enumerate(mscene.shapes()):
+        self.slot_shapes = self._pair_slots(mscene)
+        for i, ((slot, node), shape) in enumerate(zip(self.tree.slots, self.slot_shapes)):
+            if slot == "instance":  # one Mesh per instance: its group's members, transforms composed
+                name = self.state_ids[node] or f"instance_{i}"
+                tag = f"{self.label}: shape {i} ('{name}')"
+                group, matrix = self.tree.instances[node]
+                parts = [transform_mesh(*self._triangles(self.members[m], tag)[1:], matrix @ t)
+                         for m, t in scene_tree.group_parts(group, self.tree)]
+                v, f = _concat_meshes(parts)
+                raw.append((name, "instance", v, f))
+                continue
             cls = _class_name(shape)
             plugin = _SHAPE_CLASSES.get(cls, cls.lower())
             name = shape.id() or f"{plugin}_{i}"
-            tag = f"{self.label}: shape {i} ('{name}')"
-            if plugin in ANALYTIC_SHAPES:
-                m = _matrix(mi.traverse(shape)["to_world"])
-                if not np.isfinite(m).all():
-                    self.fail(f"{tag}: non-finite to_world transform")
-                v, f = transform_mesh(*unit_shape(plugin), m)
-            elif shape.is_mesh() and (plugin in MESH_SHAPES or shape.shape_type() in (mi.ShapeType.Mesh, mi.ShapeType.Rectangle)):
-                v = np.array(shape.vertex_positions_buffer(), dtype=np.float64).reshape(-1, 3)
-                f = np.array(shape.faces_buffer(), dtype=np.int64).reshape(-1, 3)
-                if plugin not in MESH_SHAPES:
-                    plugin = "mesh"
-            else:
-                self.fail(f"{tag}: unsupported shape type '{plugin}' (supported: {', '.join(SUPPORTED_SHAPES)})")
-            if not np.isfinite(v).all():
-                self.fail(f"{tag}: non-finite vertex positions")
-            if len(f) and (f.min() < 0 or f.max() >= len(v)):
-                self.fail(f"{tag}: face indices out of range")
+            plugin, v, f = self._triangles(shape, f"{self.label}: shape {i} ('{name}')")
             raw.append((name, plugin, v, f))
 
         views = [self._view(k, s) for k, s in enumerate(mscene.sensors())]
         lights, ignored, area_shapes = [], [], {}  # area_shapes: light index -> emitting shape id
+        # ignored emitters are `constant` stubs (truth/scene_tree.py): named after what they were
+        ignored_names = iter(self.state.nodes[n].props.id() or self.tree.stubbed.get(n, "constant")
+                             for n in self.emitter_nodes
+                             if self.tree.stubbed.get(n, self.state.nodes[n].props.plugin_name()) in IGNORED_EMITTERS)
         for k, (kind, item) in enumerate(self._light_order(mscene)):
             if kind == "area":
                 area_shapes[len(lights)] = item
@@ -539,7 +586,7 @@ class _Loader:
             cls = _class_name(item)
             plugin = _EMITTER_CLASSES.get(cls, cls.lower())
             if plugin in IGNORED_EMITTERS:
-                ignored.append(item.id() or plugin)
+                ignored.append(next(ignored_names, None) or item.id() or plugin)
                 continue
             if plugin not in SUPPORTED_EMITTERS or plugin == "area":
                 self.fail(f"{self.label}: emitter {k} has unsupported type '{plugin}' (supported: {', '.join(SUPPORTED_EMITTERS)})")
@@ -561,8 +608,60 @@ class _Loader:
             ignored_emitters=tuple(ignored),
             origin=origin,
             content_hash=hash_with_cutouts(content_hash, meshes),  # the holes are content too
+            params=self.params,
         )
-        return scene, LoadReport(tuple(dropped), tuple(self.hashed_files), 0.0)
+        return scene, LoadReport(tuple(dropped), tuple(self.hashed_files), 0.0, self.unused_defines)
+
+    def _pair_slots(self, mscene) -> list:
+        """Per shape id (`TreeEdits.slots`), the Mitsuba shape (None for an instance); group
+        members (marker ids) go to `self.members`."""
+        self.members, plain = {}, []
+        markers = {marker: m for m, marker in self.tree.members.items()}
+        for shape in mscene.shapes():
+            m = markers.get(shape.id())
+            if m is not None:
+                self.members[m] = shape
+            else:
+                plain.append(shape)
+        self.state_ids = {n: self.state.nodes[n].props.id() for _, n in self.tree.slots}
+        for n in self.tree.instances:  # the stubs kept their ids
+            self.state_ids[n] = self.state.nodes[n].props.id()
+        wanted = sum(slot == "shape" for slot, _ in self.tree.slots)
+        if wanted != len(plain):
+            self.fail(f"{self.label}: Mitsuba made {len(plain)} shapes of the {wanted} in the file "
+                      "(shadowcheck cannot pair them up)")
+        it = iter(plain)
+        return [next(it) if slot == "shape" else None for slot, _ in self.tree.slots]
+
+    def _triangles(self, shape, tag: str) -> tuple[str, np.ndarray, np.ndarray]:
+        """(plugin, vertices (V, 3) float64 in the shape's world (or group) frame, faces (F, 3))."""
+        mi = self.mi
+        cls = _class_name(shape)
+        plugin = _SHAPE_CLASSES.get(cls, cls.lower())
+        if plugin in ANALYTIC_SHAPES:
+            m = _matrix(mi.traverse(shape)["to_world"])
+            if not np.isfinite(m).all():
+                self.fail(f"{tag}: non-finite to_world transform")
+            v, f = transform_mesh(*unit_shape(plugin), m)
+        elif plugin in CURVE_SHAPES:  # Mitsuba read the file; its control points are in world space
+            p = mi.traverse(shape)
+            cp = np.array(p["control_points"], dtype=np.float64).reshape(-1, 4)
+            starts = np.array(p["segment_indices"], dtype=np.int64)
+            if not np.isfinite(cp).all() or (cp[:, 3] < 0).any():
+                self.fail(f"{tag}: non-finite control points or negative radii")
+            v, f = curve_tubes(plugin, cp, starts)
+        elif shape.is_mesh() and (plugin in MESH_SHAPES or shape.shape_type() in (mi.ShapeType.Mesh, mi.ShapeType.Rectangle)):
+            v = np.array(shape.vertex_positions_buffer(), dtype=np.float64).reshape(-1, 3)
+            f = np.array(shape.faces_buffer(), dtype=np.int64).reshape(-1, 3)
+            if plugin not in MESH_SHAPES:
+                plugin = "mesh"
+        else:
+            self.fail(f"{tag}: unsupported shape type '{plugin}' (supported: {', '.join(SUPPORTED_SHAPES)})")
+        if not np.isfinite(v).all():
+            self.fail(f"{tag}: non-finite vertex positions")
+        if len(f) and (f.min() < 0 or f.max() >= len(v)):
+            self.fail(f"{tag}: face indices out of range")
+        return plugin, v, f
 
     def _light_order(self, mscene) -> list[tuple[str, object]]:
         """Every emitter in file order: ("area", shape id) for a shape's area emitter (at
@@ -573,8 +672,8 @@ class _Loader:
         dict); here the place of each is its node's in the parse (`state.nodes`, file or
         dict order): a shape's for an area emitter, the emitter's own otherwise. The other
         emitters keep Mitsuba's relative order (their nodes' order)."""
-        shapes = list(mscene.shapes())
-        emitting = [sid for sid, shape in enumerate(shapes) if shape.emitter() is not None]
+        shapes = self.slot_shapes  # per shape id (None: an instance, which emits nothing)
+        emitting = [sid for sid, shape in enumerate(shapes) if shape is not None and shape.emitter() is not None]
         others = [e for e in mscene.emitters() if _class_name(e) != "AreaLight"]
         items = [("area", sid) for sid in emitting] + [("emitter", e) for e in others]
         if len(self.shape_nodes) == len(shapes) and len(self.emitter_nodes) == len(others):
@@ -602,7 +701,7 @@ class _Loader:
         import drjit as dr  # mitsuba/drjit: the loader lives in truth/
 
         mi = self.mi
-        shapes = list(mscene.shapes())
+        shapes = self.slot_shapes
         out = {}
         for sid in sorted(shape_ids):
             mesh = meshes[sid]
@@ -1174,3 +1273,12 @@ def _canonical(obj) -> str:
             return {"type": type(x).__name__, "repr": repr(x)}
 
     return json.dumps(conv(obj), sort_keys=True)
+
+
+def _concat_meshes(parts) -> tuple[np.ndarray, np.ndarray]:
+    """[(vertices, faces)] -> one (vertices (V, 3) float64, faces (F, 3) int64)."""
+    if not parts:
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
+    offsets = np.cumsum([0] + [len(v) for v, _ in parts[:-1]])
+    return (np.concatenate([v for v, _ in parts]),
+            np.concatenate([np.asarray(f, np.int64) + o for (_, f), o in zip(parts, offsets)]))

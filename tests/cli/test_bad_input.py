@@ -73,8 +73,10 @@ SCENES = {
     "missing_mesh": (scene_xml(shapes='<shape type="ply" id="m"><string name="filename" value="meshes/nope.ply"/></shape>'),
                      {}, ["missing_mesh.xml", "mesh file not found", "nope.ply"]),
     "shape_curve": (scene_xml(shapes='<shape type="bsplinecurve"><string name="filename" value="c.txt"/></shape>'),
-                    {"c.txt": b"0 0 0 1\n"}, ["shape_curve.xml", "unsupported type 'bsplinecurve'", "supported: ply, obj"]),
-    "shape_instance": (scene_xml(shapes=GROUND + '<shape type="instance"/>'), {}, ["shape_instance.xml", "'instance'", "supported:"]),
+                    # (curves and instances load since issue 15; these are still bad: Mitsuba's own message, ours)
+                    {"c.txt": b"0 0 0 1\n"}, ["shape_curve.xml", "at least four control points"]),
+    "shape_instance": (scene_xml(shapes=GROUND + '<shape type="instance"/>'), {},
+                       ["shape_instance.xml", "an instance needs exactly one <ref> to a shapegroup"]),
     "emitter_directionalarea": (scene_xml(emitter='<emitter type="directionalarea"/>'), {},
                                 ["emitter_directionalarea.xml", "unsupported type 'directionalarea'",
                                  "supported: point, spot, directional"]),

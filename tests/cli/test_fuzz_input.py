@@ -322,3 +322,87 @@ def test_mutated_gltf_never_crashes(workdir, capfd, data, container, command):
     check_outcome(code, err, f"args {args}\n--- scene ---\n{json.dumps(doc)[:3000]}")
     if code == 2:
         assert not out.exists(), "a failed run wrote its output"
+
+
+# ----------------------------------------------------------------------------- scenes as they come (issue 15)
+# The same property for what real scenes carry: -D parameters ($r, with and without defaults),
+# shapegroups with nested instances, curves, a mask BSDF, textures and an environment map whose
+# files are missing; flags drawn from good and bad -D / -a spellings.
+
+REAL_BASE = """<scene version="3.0.0">
+    <default name="r" value="0.4"/>
+    <sensor type="perspective" id="cam">
+        <float name="fov" value="45"/>
+        <transform name="to_world"><lookat origin="5, 4, 6" target="0, 0.4, 0" up="0, 1, 0"/></transform>
+        <sampler type="independent"><integer name="sample_count" value="$spp"/></sampler>
+        <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="24"/></film>
+    </sensor>
+    <emitter type="envmap"><string name="filename" value="missing_sky.exr"/></emitter>
+    <emitter type="spot" id="spot">
+        <float name="cutoff_angle" value="35"/>
+        <transform name="to_world"><lookat origin="-3, 5, 2" target="0, 0, 0" up="0, 1, 0"/></transform>
+    </emitter>
+    <bsdf type="mask" id="leaf"><float name="opacity" value="1"/>
+        <bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="gone.png"/></texture></bsdf>
+    </bsdf>
+    <shape type="rectangle" id="ground">
+        <transform name="to_world"><scale value="4"/><rotate x="1" angle="-90"/></transform><ref id="leaf"/>
+    </shape>
+    <shape type="shapegroup" id="post">
+        <shape type="cube"><transform name="to_world"><scale value="0.2"/><translate y="0.2"/></transform></shape>
+        <shape type="sphere"><point name="center" x="0" y="0.6" z="0"/><float name="radius" value="$r"/></shape>
+    </shape>
+    <shape type="shapegroup" id="pair">
+        <shape type="instance"><ref id="post"/><transform name="to_world"><translate x="-0.6"/></transform></shape>
+        <shape type="instance"><ref id="post"/><transform name="to_world"><translate x="0.6"/></transform></shape>
+    </shape>
+    <shape type="instance" id="front"><ref id="pair"/><transform name="to_world"><rotate y="1" angle="20"/></transform></shape>
+    <shape type="linearcurve" id="wire"><string name="filename" value="wire.txt"/></shape>
+    <shape type="bsplinecurve" id="hair"><string name="filename" value="hair.txt"/></shape>
+</scene>
+"""
+REAL_PLUGINS = ["shapegroup", "instance", "bsplinecurve", "linearcurve", "mask", "envmap", "bitmap", "twosided",
+                "sphere", "cube", "diffuse", "nonsense"]
+SCENE_FLAGS = st.lists(st.sampled_from([
+    ("-D", "spp=4"), ("-D", "spp=4"), ("-D", "r=0.2"), ("-D", "r=nan"), ("-D", "r=abc"), ("-D", "r="), ("-D", "spp"),
+    ("-D", "=4"), ("-D", "spp=-1"), ("-D", "unused=1"), ("-a", "."), ("-a", "no_such_folder"), ("--search-path", ".."),
+]), max_size=3)
+
+
+def mutate_real(choose, text: str) -> str:
+    """`mutate`, after re-typing an element to what real scenes use."""
+    root = ET.fromstring(text)
+    node = choose.choice([n for n in root.iter() if n is not root])
+    node.set("type", choose.choice(REAL_PLUGINS))
+    return mutate(choose, ET.tostring(root, encoding="unicode"))
+
+
+def test_real_base_scene_succeeds(workdir, capfd):
+    (workdir / "wire.txt").write_text("1 0.05 -1 0.05\n1 1 -1 0.05\n-1 1 1 0.05\n")
+    (workdir / "hair.txt").write_text("0 0 0 0.03\n0.1 0.4 0 0.03\n-0.1 0.8 0.1 0.03\n0 1.2 0 0.02\n")
+    (workdir / "real.xml").write_text(REAL_BASE)
+    code = run_in_process(["compare", str(workdir / "real.xml"), "-D", "spp=4", *TINY, "--no-cache",
+                           "--reference", str(workdir / "ref"), "--json", str(workdir / "real.json")])
+    err = capfd.readouterr().err
+    assert code == 0, err
+    check_outcome(code, err, "real base scene")
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(data=st.data(), flags=SCENE_FLAGS)
+def test_mutated_real_scenes_and_scene_flags_never_crash(workdir, capfd, data, flags):
+    (workdir / "wire.txt").write_text("1 0.05 -1 0.05\n1 1 -1 0.05\n-1 1 1 0.05\n")
+    (workdir / "hair.txt").write_text("0 0 0 0.03\n0.1 0.4 0 0.03\n-0.1 0.8 0.1 0.03\n0 1.2 0 0.02\n")
+    text = mutate_real(HypothesisChoices(data), REAL_BASE) if data.draw(st.booleans()) else REAL_BASE
+    scene = workdir / "real_mutated.xml"
+    scene.write_text(text)
+    out = workdir / "real_r.json"
+    out.unlink(missing_ok=True)
+    args = ["compare", str(scene), *[x for f in flags for x in f], *TINY, "--reference", str(workdir / "ref"),
+            "--json", str(out)]
+    capfd.readouterr()
+    code = run_in_process(args)
+    err = capfd.readouterr().err
+    check_outcome(code, err, f"args {args}\n--- scene ---\n{text}")
+    if code == 2:
+        assert not out.exists(), "a failed run wrote its output"

@@ -313,8 +313,11 @@ def test_missing_scene_file(tmp_path):
 @pytest.mark.parametrize(
     "body, what",
     [
-        ('<shape type="shapegroup" id="g"><shape type="sphere"/></shape><shape type="instance"><ref id="g"/></shape>', "shapegroup"),
-        ('<shape type="sphere"/><shape type="bsplinecurve"><string name="filename" value="x.txt"/></shape>', "bsplinecurve"),
+        # (shapegroup/instance and the curves are supported since issue 15: tests/truth/test_real_scenes.py)
+        ('<shape type="sphere"/><shape type="ellipsoids"/>', "ellipsoids"),
+        ('<shape type="sphere"/><shape type="sdfgrid"/>', "sdfgrid"),
+        ('<shape type="shapegroup" id="g"><shape type="ellipsoids"/></shape><shape type="instance"><ref id="g"/></shape>',
+         "ellipsoids"),
     ],
 )
 def test_unsupported_shape(tmp_path, body, what):
@@ -445,6 +448,8 @@ def test_scene_is_pure_numpy(tmp_path):
                 for x in value:
                     check(x) if dataclasses.is_dataclass(x) else None
                     assert isinstance(x, allowed + (Mesh, View, Light)), (f.name, type(x))
+            elif dataclasses.is_dataclass(value):  # Scene.params: plain strings all the way down
+                check(value)
             else:
                 assert isinstance(value, allowed), (f.name, type(value))
 
