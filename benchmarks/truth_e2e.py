@@ -87,6 +87,10 @@ def child(args) -> dict:
     _sync()
     build_s = time.perf_counter() - t0
     out = {"size": [w, h], "pixels": w * h, "triangles": int(len(ts.triangles)), "build_s": build_s}
+    if args.ao:
+        out.update(ao_child(ts, view, args))
+        ts.close()
+        return out
     if args.memory:
         Path("/proc/self/clear_refs").write_text("5")  # VmHWM := VmRSS
         rss0 = _vm("VmRSS")
@@ -147,6 +151,53 @@ def child(args) -> dict:
     return out
 
 
+def ao_child(ts, view, args) -> dict:
+    """AO truth (`TruthScene.ao`) against a bare `ray_test` loop over its very rays
+    (captured from the numpy reference, `fast=False`, which traces the same rays)."""
+    import drjit as dr
+    import numpy as np
+
+    gb = ts.gbuffer(view)
+    rays = []
+    real = ts.occluded
+
+    def capture(o, d, maxt):
+        rays.append((np.asarray(o, np.float32).copy(), np.asarray(d, np.float32).copy(), float(maxt)))
+        return real(o, d, maxt)
+
+    ts.occluded = capture
+    ts.ao(gb, radius=args.ao_radius, samples=args.ao_samples, fast=False)
+    del ts.occluded
+    built = []
+    for o, d, m in rays:
+        r = ts._rays(o, d, np.full(len(o), m, np.float32))
+        dr.eval(r)
+        built.append(r)
+    _sync()
+
+    def bare():
+        for r in built:
+            hit = ts.mi_scene.ray_test(r)
+            dr.eval(hit)
+            _sync()
+
+    def passes():
+        ts.ao(gb, radius=args.ao_radius, samples=args.ao_samples)
+
+    laps = {"bare": [], "truth": []}
+    bare(), passes()
+    for _ in range(args.reps):
+        for name, fn in (("bare", bare), ("truth", passes)):
+            t0 = time.perf_counter()
+            fn()
+            laps[name].append(time.perf_counter() - t0)
+    out = {k: statistics.median(v) for k, v in laps.items()}
+    out.update(samples=laps, rays=int(sum(len(o) for o, _, _ in rays)), ao_samples=args.ao_samples,
+               ao_radius=args.ao_radius)
+    out["ratio"] = out["truth"] / out["bare"]
+    return out
+
+
 def run_child(pythonpath: str, extra: list[str]) -> dict:
     env = dict(os.environ, PYTHONPATH=pythonpath)
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", *extra]
@@ -160,6 +211,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--memory", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--ao", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--ao-radius", type=float, default=0.5)
+    ap.add_argument("--ao-samples", type=int, default=64)
     ap.add_argument("--size", default="2048x1536")
     ap.add_argument("--scene", default=str(common.SCENES / "spot_box_sphere.xml"))
     ap.add_argument("--light", type=int, default=0)
@@ -194,6 +248,13 @@ def main(argv=None) -> int:
                       f"(gbuffer {r['gbuffer'] * 1e3:6.1f}, light {r['light'] * 1e3:6.1f}) bare {r['bare'] * 1e3:6.1f} ms "
                       f"ratio {r['ratio']:.2f} (with BVH build {r['build_s']:.2f} s: {r['ratio_with_build']:.2f})",
                       flush=True)
+    ao_size = "256x192" if args.quick else "512x384"
+    for code, path in codes.items():
+        r = run_child(path, ["--scene", args.scene, "--size", ao_size, "--ao", "--reps", str(args.reps)])
+        r.update(code=code, scene=Path(args.scene).name)
+        result.setdefault("ao", []).append(r)
+        print(f"{code:6s} ao {ao_size} {r['ao_samples']} samples: truth {r['truth'] * 1e3:7.1f} ms, bare ray_test "
+              f"{r['bare'] * 1e3:6.1f} ms ({r['rays']:,} rays), ratio {r['ratio']:.2f}", flush=True)
     for size in mem_sizes:
         for code, path in codes.items():
             r = run_child(path, ["--scene", args.scene, "--size", size, "--memory"])

@@ -74,11 +74,13 @@ def save_png(path: Path, rgb: np.ndarray) -> None:
 
 
 def save_heatmap(path: Path, values: np.ndarray, *, label: str, log: bool = True, cmap: str = "inferno",
-                 symmetric: float | None = None, bad_rgb=(0.35, 0.35, 0.35)) -> None:
+                 symmetric: float | None = None, bad_rgb=(0.35, 0.35, 0.35),
+                 limits: tuple[float, float] | None = None) -> None:
     """A colour-mapped image with a colour bar and units (matplotlib, Agg).
 
     log: logarithmic colour scale over the finite values (ignored with `symmetric`);
-    symmetric: a diverging scale fixed to [-symmetric, symmetric]. Non-finite
+    symmetric: a diverging scale fixed to [-symmetric, symmetric]; limits: a linear scale
+    fixed to (vmin, vmax) (so an all-zero image draws as zero, not mid-scale). Non-finite
     pixels (not evaluated) are drawn in `bad_rgb`. Small images are drawn larger.
     """
     import io
@@ -96,6 +98,8 @@ def save_heatmap(path: Path, values: np.ndarray, *, label: str, log: bool = True
     colours = plt.get_cmap(cmap).with_extremes(bad=bad_rgb)
     if symmetric is not None:
         norm = Normalize(vmin=-symmetric, vmax=symmetric)
+    elif limits is not None:
+        norm = Normalize(vmin=limits[0], vmax=limits[1])
     elif finite.size and log:
         lo = max(float(finite.min()), 1e-3)
         norm = LogNorm(vmin=lo, vmax=max(float(finite.max()), lo * 1.01))

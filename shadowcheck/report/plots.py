@@ -247,8 +247,34 @@ def soft_pareto_chart(spec: dict, out_dir: Path) -> dict:
     return _save(fig, out_dir, spec["stem"])
 
 
+def flicker_chart(spec: dict, out_dir: Path) -> dict:
+    """Runs along a camera path: mean per-frame misclassified pixels (x) against the flicker
+    toggle rate at the fixed points (y), one colour per method (issue 19)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    pts = [p for p in spec["points"] if _finite(p["misclassified_pct"], p["toggle_rate"])]
+    for method in sorted({p["method"] for p in pts}):
+        mine = [p for p in pts if p["method"] == method]
+        ax.scatter([p["misclassified_pct"] for p in mine], [p["toggle_rate"] for p in mine], s=30, alpha=0.85,
+                   color=method_colour(method), label=f"{method} ({len(mine)} runs)", zorder=3)
+        for p in mine:  # which configuration each point is
+            ax.annotate(_wrap(p.get("label", ""), 40), (p["misclassified_pct"], p["toggle_rate"]), fontsize=6,
+                        xytext=(4, 4), textcoords="offset points", color="#444444")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.set_xlabel(f"{label('frame_misclassified_fraction_mean')} [% of evaluated pixels]")
+    ax.set_ylabel(f"{label('flicker_toggle_rate')} [{unit('flicker_toggle_rate')}]")
+    ax.set_title(_wrap(spec["title"]), fontsize=9)
+    ax.grid(True, alpha=0.3)
+    if not pts:
+        ax.text(0.5, 0.5, "no run with a finite flicker and error", ha="center", va="center", transform=ax.transAxes)
+    else:
+        ax.legend(fontsize=7, loc="best")
+    return _save(fig, out_dir, spec["stem"])
+
+
 _DRAW = {"pareto": pareto_chart, "resolution": resolution_chart, "bias": bias_chart, "ao": ao_chart,
-         "soft_pareto": soft_pareto_chart}
+         "soft_pareto": soft_pareto_chart, "flicker": flicker_chart}
 
 
 def draw_all(specs: list[dict], out_dir: Path, rel_to: Path) -> None:

@@ -144,8 +144,8 @@ def _check_row(path: Path, n: int, row: dict) -> None:
     if not isinstance(run_id, str) or not _RUN_ID.match(run_id):
         raise InputError(f"{path}:{n}: run_id {run_id!r} missing or not a plain name ([A-Za-z0-9._-])")
     kind = row.setdefault("kind", "shadow")
-    if kind not in ("shadow", "ao"):
-        raise InputError(f"{path}:{n}: kind {kind!r} is not 'shadow' or 'ao'")
+    if kind not in ("shadow", "ao", "path"):
+        raise InputError(f"{path}:{n}: kind {kind!r} is not 'shadow', 'ao' or 'path'")
     for key in ("scene", "metrics"):
         if key not in row:
             raise InputError(f"{path}:{n}: run {run_id!r} has no {key!r}")
@@ -220,7 +220,7 @@ def config_summary(row: dict) -> str:
         return f"engine image {image} · threshold {fmt(cfg.get('threshold'))}"
     method = cfg.get("method", "?")
     parts = [f"{method} {cfg.get('resolution', '?')}²"]
-    if "pssm" in str(method):
+    if "pssm" in str(method) or "sdsm" in str(method):
         parts.append(f"{cfg.get('cascades', '?')} cascades λ{fmt(cfg.get('split_lambda'))}")
     if cfg.get("lispsm_n") is not None:
         parts.append(f"n {fmt(cfg['lispsm_n'])}")
@@ -236,6 +236,14 @@ def config_summary(row: dict) -> str:
         parts.append("receiver-plane")
     if cfg.get("snap_texels"):
         parts.append("snapped")
+    if cfg.get("cascade_fit", "tight") != "tight":  # issue 19: cascades as engines ship them
+        parts.append(f"{cfg['cascade_fit']} fit")
+    if cfg.get("light_rotation", "fixed") != "fixed":
+        parts.append(f"{cfg['light_rotation']}-aligned")
+    if cfg.get("blend_width"):
+        parts.append(f"blend {fmt(cfg['blend_width'])} {cfg.get('blend_mode', 'dither')}")
+    if cfg.get("sdsm_tight_xy"):
+        parts.append("tight x/y")
     if soft_row(row):
         size = (row.get("proxy") or {}).get("light_size")
         light = f"{cfg.get('light_model', 'area')} light model"
@@ -351,7 +359,7 @@ def _score(row: dict) -> tuple:
 
 def kind_of(record: dict) -> str:
     """'shadow' or 'ao': the row's kind, else inferred (a bare `ao --json` record has AO truth and no light)."""
-    if record.get("kind") in ("shadow", "ao"):
+    if record.get("kind") in ("shadow", "ao", "path"):
         return record["kind"]
     return "ao" if isinstance(record.get("truth"), dict) and "light" not in record else "shadow"
 
@@ -528,7 +536,7 @@ def build_view(rows: list[dict], *, source: str = "") -> dict:
     for row in rows:
         groups[group_key(row)].append(row)
     pareto_ids: set[str] = set()
-    shadow_groups, ao_groups, soft_groups, plots = [], [], [], []
+    shadow_groups, ao_groups, soft_groups, path_groups, plots = [], [], [], [], []
     ordered = sorted(groups.items(), key=lambda kv: (kv[0][0] != "shadow",) + tuple(str(x) for x in kv[0]))
     for gi, (key, members) in enumerate(ordered):
         gid = f"g{gi}"
@@ -537,6 +545,9 @@ def build_view(rows: list[dict], *, source: str = "") -> dict:
                           for r in members})
         if key[0] == "ao":
             ao_groups.append(_ao_group(gid, members, devices, plots))
+            continue
+        if key[0] == "path":  # runs along a camera path: flicker against the per-frame error
+            path_groups.append(_path_group(gid, members, devices, plots))
             continue
         if any(soft_row(r) for r in members):
             group = _soft_group(gid, members, devices, plots)
@@ -631,6 +642,7 @@ def build_view(rows: list[dict], *, source: str = "") -> dict:
         "groups": shadow_groups,
         "ao_groups": ao_groups,
         "soft_groups": soft_groups,
+        "path_groups": path_groups,
         "columns": [{"key": k, "label": label, "unit": unit, "numeric": numeric} for k, label, unit, numeric in TABLE_COLUMNS],
         "rows": table_rows,
         "plots": plots,
@@ -757,6 +769,36 @@ def _ao_group(gid: str, members: list[dict], devices: list[str], plots: list[dic
         "methods": [dict(r, ssim=fmt(r["ssim"]), rmse=fmt(r["rmse"]), mean_bias=fmt(r["mean_bias"]),
                          rmse_edges=fmt(r["rmse_edges"]), rmse_interior=fmt(r["rmse_interior"]), time=fmt(r["time_ms"], 3))
                     for r in rows],
+        "plots": [spec],
+    }
+
+
+# ---------------------------------------------------------------- camera paths (issue 19)
+
+
+def _path_group(gid: str, members: list[dict], devices: list[str], plots: list[dict]) -> dict:
+    """Runs along a camera path (sweep [path] sections): per run the flicker at the fixed
+    points and the per-frame error, and the chart of one against the other (a method that
+    buys stability with blur moves right, not down)."""
+    first = members[0]
+    rows = []
+    for r in sorted(members, key=lambda r: (num(r["metrics"].get("flicker_toggle_rate")), r["run_id"])):
+        m = r["metrics"]
+        rows.append({"run_id": r["run_id"], "config": config_summary(r),
+                     "method": (r.get("config") or {}).get("method", "?"),
+                     "toggle_rate": num(m.get("flicker_toggle_rate")), "mean_abs_delta": num(m.get("flicker_mean_abs_delta")),
+                     "temporal_std": num(m.get("flicker_temporal_std")),
+                     "misclassified_pct": 100.0 * num(m.get("frame_misclassified_fraction_mean")),
+                     "frames": len(r.get("frames") or []), "time_ms": raster_ms(r)})
+    spec = {"kind": "flicker", "stem": f"{gid}-flicker", "title": f"Flicker vs error along the path: {group_title(first)}",
+            "points": [{"id": x["run_id"], "method": x["method"], "label": x["config"], "toggle_rate": x["toggle_rate"],
+                        "misclassified_pct": x["misclassified_pct"]} for x in rows]}
+    plots.append(spec)
+    return {
+        "id": gid, "title": group_title(first), "count": len(members), "devices": devices,
+        "runs": [dict(x, toggle_rate=fmt(x["toggle_rate"]), mean_abs_delta=fmt(x["mean_abs_delta"]),
+                      temporal_std=fmt(x["temporal_std"]), misclassified=fmt(x["misclassified_pct"]),
+                      time=fmt(x["time_ms"], 3)) for x in rows],
         "plots": [spec],
     }
 
