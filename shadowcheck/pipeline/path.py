@@ -33,6 +33,7 @@ from shadowcheck.metrics.flicker import flicker_metrics, visible_in
 from shadowcheck.model.buffers import LIT, SHADOWED, GBuffer, LightTruth
 from shadowcheck.model.scene import Light, Scene, View
 from shadowcheck.pipeline.path_file import CameraPath
+from shadowcheck.pipeline.path_images import draw_path_images, flipbook_frame
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.shadow import coverage_warnings, result_record, run_header
 from shadowcheck.pipeline.truth_cache import TruthInfo, shadow_truth
@@ -70,7 +71,7 @@ class PathRun:
     record: dict
     points: np.ndarray  # (H, W) bool: the flicker points on the reference frame
     point_images: dict  # "toggles", "temporal_std": (H, W) on the reference frame (nan off the points)
-    frames: list = field(default_factory=list)  # per frame: (truth_gb, truth_light, raster) for drawing
+    frames: list = field(default_factory=list)  # per frame: its flip-book image (truth | raster | error), when kept
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -80,8 +81,6 @@ class PathRun:
         return TruthInfo(bool(t["truth_cached"]), float(t["truth_s"]), "")
 
     def draw(self, out_dir):
-        from shadowcheck.pipeline.path_images import draw_path_images  # Pillow / matplotlib: only when drawn
-
         return draw_path_images(out_dir, self)
 
 
@@ -95,7 +94,7 @@ def run_path(scene: Scene, base_view: View, light: Light, config: ShadowConfig, 
              store: ReferenceStore | None, use_cache: bool = True, gl=None, keep_frames: bool = False) -> PathRun:
     """Score `config` along `path` (module docstring). base_view: the sensor as `select`
     returns it (film size and clip planes). keep_frames: keep every frame's buffers (for
-    the report's flip-book). A method that does not apply to the light, an area light or
+    the report's flip-book: one small RGB image per frame, not the buffers). A method that does not apply to the light, an area light or
     a non-perspective sensor is an InputError before anything is traced."""
     from shadowcheck.raster.context import gl_context  # moderngl: only where a raster is drawn
     from shadowcheck.raster.gbuffer import RasterScene
@@ -143,7 +142,7 @@ def run_path(scene: Scene, base_view: View, light: Light, config: ShadowConfig, 
                                       "raster_s": float(sum(raster.timings.values())),
                                       "flicker_raster_s": at_points.seconds}})
             if keep_frames:
-                kept.append((truth_gb, truth_light, raster))
+                kept.append(flipbook_frame(light, truth_gb, truth_light, raster))
             device, timer = raster.device, raster.timer
     seconds = time.perf_counter() - start
     flicker, per_point = flicker_metrics(np.stack(values))

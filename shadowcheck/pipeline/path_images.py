@@ -48,11 +48,13 @@ def draw_path_images(out_dir, run) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     if run.frames:
-        save_flipbook(out_dir / "flipbook.png", [flipbook_frame(run.light, *f) for f in run.frames])
+        save_flipbook(out_dir / "flipbook.png", run.frames)
         written.append(out_dir / "flipbook.png")
     toggles = np.where(run.points, run.point_images["toggles"], np.nan)
-    images.save_heatmap(out_dir / "flicker_toggles.png", toggles, log=False,
+    # fixed scales from 0: a path without flicker draws black, not mid-scale
+    top = max(1.0, float(np.nanmax(toggles)) if np.isfinite(toggles).any() else 1.0)
+    images.save_heatmap(out_dir / "flicker_toggles.png", toggles, log=False, limits=(0.0, top),
                         label="lit <-> shadowed toggles over the path, per fixed point")
-    images.save_heatmap(out_dir / "flicker_std.png", run.point_images["temporal_std"], log=False,
-                        label="temporal std of the visibility, per fixed point")
+    images.save_heatmap(out_dir / "flicker_std.png", run.point_images["temporal_std"], log=False, limits=(0.0, 0.5),
+                        label="temporal std of the visibility, per fixed point (0 .. 0.5)")
     return written + [out_dir / "flicker_toggles.png", out_dir / "flicker_std.png"]

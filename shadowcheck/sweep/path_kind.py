@@ -91,7 +91,7 @@ class PathKind:
 
     def run(self, scene, sensor, view, light, config, store, gl, *, images: bool = True):
         shadow, path = self._parts(config)
-        run = run_path(scene, view, light, shadow, path, sensor=sensor, store=store, gl=gl)
+        run = run_path(scene, view, light, shadow, path, sensor=sensor, store=store, gl=gl, keep_frames=images)
         return run.record, run_files(run, images=images), join_warnings(*run.warnings)
 
     def command(self, run) -> str:

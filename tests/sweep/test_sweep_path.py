@@ -33,8 +33,7 @@ def test_a_path_sweep_writes_one_row_per_configuration_with_the_flicker(tmp_path
     (tmp_path / "dolly.toml").write_text(DOLLY)
     sweep = tmp_path / "sweep.toml"
     sweep.write_text(SWEEP.format(path="dolly.toml"))
-    code, _, err = run_cli(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--reference", str(tmp_path / "ref"),
-                            "--no-images"])
+    code, _, err = run_cli(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--reference", str(tmp_path / "ref")])
     assert code == 0, err
     rows = [json.loads(line) for line in (tmp_path / "out" / "results.jsonl").read_text().splitlines()]
     assert [r["kind"] for r in rows] == ["path", "path"] and all(len(r["frames"]) == 4 for r in rows)
@@ -42,6 +41,18 @@ def test_a_path_sweep_writes_one_row_per_configuration_with_the_flicker(tmp_path
     tight, stable = (by_fit[k]["metrics"]["flicker_toggle_rate"] for k in ("tight", "sphere"))
     assert tight > 0.005 and 5 * stable <= tight
     assert all("--path" in r["command"] and "dolly.toml" in r["command"] for r in rows)
+    # the report: a flicker-vs-error chart for the group, a table of the runs, each run's flip-book
+    code, _, err = run_cli(["report", str(tmp_path / "out"), "-o", str(tmp_path / "rep")])
+    assert code == 0, err
+    index = (tmp_path / "rep" / "index.html").read_text()
+    assert 'id="paths"' in index and "sphere fit" in index
+    assert (tmp_path / "rep" / "plots" / "g0-flicker.png").is_file()
+    from PIL import Image
+
+    for r in rows:
+        book = Image.open(tmp_path / "rep" / "runs" / r["run_id"] / "flipbook.png")
+        assert book.n_frames == 4 and book.size == (3 * 64, 48)  # truth | raster | error, every frame
+        assert "flipbook.png" in (tmp_path / "rep" / "runs" / r["run_id"] / "index.html").read_text()
 
 
 def test_a_path_sweep_names_a_bad_path_file(tmp_path):
