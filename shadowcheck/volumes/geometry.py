@@ -277,3 +277,66 @@ def light_volumes(meshes: list[MeshEdges], light: Light, eye: np.ndarray) -> Vol
             extruded += len(q)
     vertices = np.concatenate(chunks).astype(np.float32) if chunks else np.zeros((0, CORNER_FLOATS), np.float32)
     return VolumeFaces(vertices, silhouettes, extruded, caps, tuple(per_triangle))
+
+
+def clip_to_view(vertices: np.ndarray, view_proj: np.ndarray, *, margin: float) -> np.ndarray:
+    """The faces (rows as `VolumeFaces.vertices`) in the camera's clip space, clipped in
+    float64 against |x|, |y| <= (1 + margin) w (which also keeps w > 0 only), fanned back
+    into triangles: (3 K', CORNER_FLOATS) float32 whose corners are clip coordinates.
+
+    Why: GL clips in float32, one primitive at a time, and nothing promises that an edge
+    two faces share (the side faces meet at the same corners at infinity) comes out of
+    two clippings as the same edge: a crack or an overlap would count a pixel wrong. Here
+    an edge is cut where it crosses a plane from its inside corner, the same point
+    whichever face it belongs to, so shared edges stay shared and GL draws every corner
+    inside its clip volume (margin: a pixel or more beyond the film, so no pixel centre
+    lies near a cut). What remains is the rasterizer's own fixed-point rounding of the
+    corners (1/256 pixel on llvmpipe): a pixel centre that close to a face edge that is
+    a fold of the volume's surface as the eye sees it (an entry and an exit face meet
+    there) can be counted 2 off; a count below 0 is reported (cost.negative_count_pixels),
+    one above the truth is not distinguishable from a second volume."""
+    rows = np.asarray(vertices, np.float64).reshape(-1, 3, CORNER_FLOATS)
+    if len(rows) == 0:
+        return np.zeros((0, CORNER_FLOATS), np.float32)
+    clip = rows[:, :, :4] @ np.asarray(view_proj, np.float64).T  # (K, 3, 4)
+    k = 1.0 + margin
+    planes = np.array([[-1, 0, 0, k], [1, 0, 0, k], [0, -1, 0, k], [0, 1, 0, k]], np.float64)  # p . (x, y, z, w) >= 0
+    d = clip @ planes.T  # (K, 3, 4)
+    inside = np.all(d >= 0, axis=(1, 2))
+    outside = np.any(np.all(d < 0, axis=1), axis=1)
+    todo = np.nonzero(~inside & ~outside)[0]
+    keep = [np.concatenate([clip[inside], rows[inside, :, 4:]], axis=2)]
+    if len(todo):
+        poly = clip[todo]  # (T, M, 4) polygons with `count` corners each
+        count = np.full(len(todo), 3)
+        for plane in planes:
+            m = poly.shape[1]
+            dist = poly @ plane
+            nxt = (np.arange(m)[None, :] + 1) % count[:, None]  # the next corner of each polygon
+            valid = np.arange(m)[None, :] < count[:, None]
+            a, da = poly, dist
+            b = np.take_along_axis(poly, nxt[:, :, None], axis=1)
+            db = np.take_along_axis(dist, nxt, axis=1)
+            keep_a = valid & (da >= 0)
+            cross = valid & ((da >= 0) != (db >= 0))
+            # cut from the inside corner: the same point for both faces of a shared edge
+            a_in = (da >= 0)[:, :, None]
+            p, q = np.where(a_in, a, b), np.where(a_in, b, a)
+            dp, dq = np.where(da >= 0, da, db), np.where(da >= 0, db, da)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                t = np.where(cross, dp / (dp - dq), 0.0)
+            cut = p + t[:, :, None] * (q - p)
+            # corner slots: a (if inside) then the cut (if crossing), per edge, in order
+            slots = np.stack([keep_a, cross], axis=2).reshape(len(poly), 2 * m)
+            values = np.stack([a, cut], axis=2).reshape(len(poly), 2 * m, 4)
+            order = np.argsort(~slots, axis=1, kind="stable")  # the kept slots first, in order
+            poly = np.take_along_axis(values, order[:, :, None], axis=1)
+            count = slots.sum(axis=1)
+            poly = poly[:, : max(int(count.max()), 3)]
+        fans = []
+        for j in range(1, poly.shape[1] - 1):
+            ok = count > j + 1
+            tri = np.stack([poly[ok, 0], poly[ok, j], poly[ok, j + 1]], axis=1)
+            fans.append(np.concatenate([tri, rows[todo[ok], :, 4:]], axis=2))
+        keep += fans
+    return np.concatenate(keep).reshape(-1, CORNER_FLOATS).astype(np.float32)

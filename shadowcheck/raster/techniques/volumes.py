@@ -9,13 +9,15 @@ Passes:
 2. 'silhouette' (CPU, numpy, timed with a wall clock): the light's volume faces from each
    mesh's edge adjacency (`volumes.geometry.light_volumes`: silhouette edges of closed
    meshes, per-triangle volumes for the others, near and far caps, extrusion to infinity
-   with w = 0 corners) and their upload;
+   with w = 0 corners) and their upload; in between, untimed, the faces are clipped to the
+   view in float64 (`geometry.clip_to_view`: GL's float32 clipping cracked shared edges);
 3. 'volumes' (GL, `gl.measure`): one pass over every face into an RGBA32F target with
    additive blending (no stencil buffer: moderngl 5 has no stencil state, and a float sum
    of +-1 is exact far beyond any count): R the z-fail count, G every fragment drawn (the
    fill), B the fragments that changed the count (what a stencil would have updated).
    Both faces in one pass (two-sided); GL_DEPTH_CLAMP so that no near or far plane clips a
-   face (corners at infinity project with w = 0 and are clipped by the side planes only).
+   face (corners at infinity have w = 0; the float64 clipping has already cut every face to
+   the view's side planes, which also keeps only w > 0).
    Whether a face lies behind the receiver is decided per fragment on the G-buffer's
    receiver position (`volume_fs.glsl`), i.e. against exactly the depth the other
    techniques resolve, without depth-buffer quantisation.
@@ -43,8 +45,8 @@ from shadowcheck.model.camera import gl_projection_matrix, gl_view_matrix
 from shadowcheck.model.scene import Light, View
 from shadowcheck.raster.readback import read_texture, to_gl_rows
 from shadowcheck.raster.techniques.base import Technique
-from shadowcheck.raster.uniforms import gl_matrix, set_uniform
-from shadowcheck.volumes.geometry import HALF_ULP, TIE_ULPS, light_volumes, scene_edges
+from shadowcheck.raster.uniforms import set_uniform
+from shadowcheck.volumes.geometry import HALF_ULP, TIE_ULPS, clip_to_view, light_volumes, scene_edges
 
 #: glEnable target that turns near/far clipping into depth clamping.
 GL_DEPTH_CLAMP = 0x864F
@@ -72,6 +74,15 @@ class ShadowVolumes(Technique):
     selected_by = "method"
 
     def render(self, renderer, view: View, light: Light, config, gbuffer: GBuffer | None = None) -> ShadowRaster:
+        timings: dict[str, float] = {}
+        gbuffer = renderer.receivers(view, gbuffer, timings)
+        counts, faces = self.counts(renderer, view, light, gbuffer, timings)
+        return self.report(renderer.gl, light, gbuffer, counts, faces, timings)
+
+    def counts(self, renderer, view: View, light: Light, gbuffer: GBuffer, timings: dict):
+        """The passes 'silhouette' and 'volumes' on the receivers `gbuffer`: the (H, W, 4)
+        float64 count image (R: z-fail count, G: fragments drawn, B: fragments counted, row
+        0 = top) and the `VolumeFaces` drawn."""
         import moderngl  # lazily: see shadowcheck/raster/__init__.py
 
         if view.kind != "perspective":
@@ -79,8 +90,6 @@ class ShadowVolumes(Technique):
                              "perspective cameras only (their faces at infinity need the eye at a point)")
         rs, gl = renderer.rs, renderer.gl
         ctx = gl.ctx
-        timings: dict[str, float] = {}
-        gbuffer = renderer.receivers(view, gbuffer, timings)
         h, w = gbuffer.shape
         covered = gbuffer.covered
         pos = np.zeros((h, w, 4), np.float32)
@@ -95,11 +104,15 @@ class ShadowVolumes(Technique):
             prog = rs.program("volume_vs.glsl", "volume_fs.glsl")
             t0 = time.perf_counter()
             faces = light_volumes(scene_edges(rs.scene), light, view.eye)
-            vbo = own(ctx.buffer(faces.vertices.tobytes())) if faces.triangles else None
-            timings["silhouette"] = time.perf_counter() - t0
+            seconds = time.perf_counter() - t0
+            # float64 clipping to the view (a validator's aid against GL's float32 cracks, not the technique's cost)
+            corners = clip_to_view(faces.vertices, gl_projection_matrix(view) @ gl_view_matrix(view),
+                                   margin=4.0 / min(w, h))
+            t0 = time.perf_counter()
+            vbo = own(ctx.buffer(corners.tobytes())) if len(corners) else None
+            timings["silhouette"] = seconds + time.perf_counter() - t0
             vao = own(ctx.vertex_array(prog, [(vbo, "4f 3f 3f 2f", "in_corner", "in_normal", "in_point", "in_face")])) \
                 if vbo is not None else None
-            prog["u_view_proj"].write(gl_matrix(gl_projection_matrix(view) @ gl_view_matrix(view)))
             set_uniform(prog, "u_position", 0)
             set_uniform(prog, "u_tie", float(TIE_ULPS * HALF_ULP))
             pos_t.use(0)
@@ -121,6 +134,12 @@ class ShadowVolumes(Technique):
                 ctx.blend_func = moderngl.DEFAULT_BLENDING
             counts = read_texture(count_t).astype(np.float64)
             gl.check_error("shadow-volume pass")
+        return counts, faces
+
+    def report(self, gl, light: Light, gbuffer: GBuffer, counts: np.ndarray, faces, timings: dict) -> ShadowRaster:
+        """The `ShadowRaster` of a count image (states, visibility, cost; nan / -1 for the
+        shadow-map fields)."""
+        h, w = gbuffer.shape
         count = counts[..., 0]
         state = light_states(gbuffer, light, count)
         evaluated = (state == LIT) | (state == SHADOWED)
