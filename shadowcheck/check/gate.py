@@ -40,6 +40,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from shadowcheck.check.engine import ENGINE_CONFIG, ENGINE_KEYS, engine_command, engine_config, engine_entry, \
+    engine_name, refuse_unmeasured, run_engine_check
 from shadowcheck.check.model import (  # noqa: F401  (re-exported: the gate's data)
     OPERATORS, CheckConfig, CheckResult, CheckSpec, Outcome, Threshold,
 )
@@ -76,7 +78,7 @@ CHECK_METRICS = {"shadow": tuple(dict.fromkeys(KNOWN_METRICS["shadow"] + KNOWN_M
                  "ao": KNOWN_METRICS["ao"]}
 
 CHECK_KEYS = ("name", "kind", "scene", "sensor", "light", "width", "height", "config", "thresholds", "defines",
-              "search_path")
+              "search_path", *ENGINE_KEYS)
 DEFAULT_KEYS = ("kind", "scene", "sensor", "light", "width", "height", "config", "thresholds", "defines", "search_path")
 TOP_KEYS = ("reference", "defaults", "check")
 
@@ -225,7 +227,11 @@ def load_config(path=None, cwd=None) -> CheckConfig:
         kind = merged.get("kind", "shadow")
         if kind not in CHECK_METRICS:  # "soft" is a metric kind, not a check kind (a shadow check on an area light)
             raise InputError(f"{where}.kind: {kind!r} is not 'shadow' or 'ao'")
-        merged_cfg = {**{k: v for k, v in dcfg.items() if k in _options(kind)}, **ecfg}
+        engine = engine_entry(entry, where, base)  # an engine's image instead of a technique (check/engine.py)
+        if engine is not None and kind != "shadow":
+            raise InputError(f"{where}.image: an engine image is scored by a shadow check (kind = \"shadow\")")
+        allowed = ENGINE_CONFIG.names() if engine is not None else _options(kind)
+        merged_cfg = {**{k: v for k, v in dcfg.items() if k in allowed}, **ecfg}
         scene_text = merged.get("scene")
         if not isinstance(scene_text, str) or not scene_text:
             raise InputError(f"{where}.scene: missing (a scene file path, relative to {path.name})")
@@ -236,7 +242,9 @@ def load_config(path=None, cwd=None) -> CheckConfig:
             raise InputError(f"{where}.scene: {scene_text}: no such file")
         sensor, light, width, height = (VIEW_OPTIONS[k].check(merged.get(k, VIEW_OPTIONS[k].default), f"{where}.{k}")
                                         for k in ("sensor", "light", "width", "height"))
-        if kind == "ao":
+        if engine is not None:
+            config = engine_config(merged_cfg, f"{where}.config")
+        elif kind == "ao":
             config = _ao_config(merged_cfg, f"{where}.config")
         else:
             config = _shadow_config(merged_cfg, f"{where}.config")
@@ -250,9 +258,13 @@ def load_config(path=None, cwd=None) -> CheckConfig:
         thresholds += [parse_threshold(t, f"{where}.thresholds[{k}]", kind) for k, t in enumerate(own)]
         if not thresholds:
             raise InputError(f"{where}.thresholds: no thresholds")
+        if engine is not None:
+            refuse_unmeasured(thresholds, where)
         name = entry.get("name")
         if name is None:
-            if kind == "ao":
+            if engine is not None:
+                name = engine_name(scene, sensor, light, engine)
+            elif kind == "ao":
                 name = f"{scene.stem}-s{sensor}-ao-{config['method']}-{config['samples']}"
             else:
                 name = f"{scene.stem}-s{sensor}-l{light}-{config['method']}-{config['resolution']}"
@@ -270,7 +282,7 @@ def load_config(path=None, cwd=None) -> CheckConfig:
             raise InputError(f"{where}.name: {name!r} is used by another check")
         names.add(name)
         checks.append(CheckSpec(i, name, kind, scene, scene_text, sensor, light, width, height, config, thresholds,
-                                params))
+                                params, engine))
     if not checks:
         raise InputError(f"{file}: no [[{prefix}check]] entries")
     ref_path = None
@@ -384,7 +396,9 @@ class Runner:
         def __call__(self, spec: CheckSpec):
             self.last = None
             sc = self._scene(spec)
-            if spec.kind == "ao":
+            if spec.engine is not None:  # an engine's image, scored against the truth
+                run = run_engine_check(sc, spec, self.store)
+            elif spec.kind == "ao":
                 view, _ = select(sc, spec.sensor, None, spec.width, spec.height)
                 ssao, truth, _ = ao_run_configs(spec.config)
                 run = run_ao(sc, view, ssao, truth, sensor=spec.sensor, store=self.store, gl=self._gl())
@@ -417,6 +431,9 @@ class Runner:
 
 
 def command_for(spec: CheckSpec, record: dict | None, reference: Path | None) -> str:
+    if spec.engine is not None:
+        text = engine_command(spec, record, display_path(spec.scene))
+        return text + (" --reference " + shlex.quote(display_path(reference)) if reference is not None else "")
     base = {"scene": display_path(spec.scene), "sensor": spec.sensor, "light": spec.light, "kind": spec.kind,
             "config": spec.config, **spec.params.as_record()}
     if record:

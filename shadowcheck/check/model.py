@@ -55,6 +55,7 @@ class CheckSpec:
     config: dict
     thresholds: list[Threshold]
     params: SceneParams = NO_PARAMS  # the scene's -D values and -a folders ([defaults] under the check's own)
+    engine: dict | None = None  # an engine check's EngineInputs fields (check/engine.py); None: a technique check
 
     @property
     def where(self) -> str:
