@@ -28,7 +28,7 @@ from shadowcheck.metrics import tolerances as tol
 from shadowcheck.pipeline import images as pipeline_images
 from shadowcheck.pipeline.results_folder import read_rows
 from shadowcheck.model.options import AO_RUN_OPTIONS, reproduce_command
-from shadowcheck.catalogue import ShadowConfig
+from shadowcheck.catalogue import METHODS, ShadowConfig
 from shadowcheck.pipeline.shadow import area_run_options
 
 _RUN_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")
@@ -219,6 +219,8 @@ def config_summary(row: dict) -> str:
         image = str((row.get("engine") or {}).get("image", "?")).replace("\\", "/").rsplit("/", 1)[-1]
         return f"engine image {image} · threshold {fmt(cfg.get('threshold'))}"
     method = cfg.get("method", "?")
+    if getattr(METHODS.get(str(method)), "technique", None) is not None:
+        return f"{method} (no shadow map)"  # drawn by its own technique (shadow volumes): no map, bias or filter
     parts = [f"{method} {cfg.get('resolution', '?')}²"]
     if "pssm" in str(method) or "sdsm" in str(method):
         parts.append(f"{cfg.get('cascades', '?')} cascades λ{fmt(cfg.get('split_lambda'))}")
