@@ -406,6 +406,9 @@ class _Loader:
             scene_tree.keep_visibility_only(mi, self.state, self.tree)
             scene_tree.flatten_instances(mi, self.state, self.tree, self.where)
         self._check_nodes(digest)
+        from shadowcheck.truth import mask  # alpha-tested shapes, found while references are node indices
+
+        self.masks = mask.find_masks(mi, self.state)
         try:
             obj = mi.parser.instantiate(cfg, self.state)
         except Exception as exc:  # noqa: BLE001
@@ -593,6 +596,10 @@ class _Loader:
             lights.append(self._light(len(lights), plugin, item))
 
         origin, meshes, dropped = recentre(self.label, raw)
+        from shadowcheck.truth import mask  # alpha-tested shapes (mask BSDFs): their uvs and Cutout
+
+        meshes = mask.with_cutouts(self.mi, self.state, self.masks, self.tree.slots, self.slot_shapes, meshes, where=self.where,
+                                   resolve=self._resolve, tree=self.tree, group_parts=scene_tree.group_parts)
         views = [_shift_view(v, origin) for v in views]
         lights = [None if li is None else _shift_light(li, origin) for li in lights]
         if area_shapes:

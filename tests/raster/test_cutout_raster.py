@@ -9,6 +9,8 @@ the G-buffer and depth passes) against closed forms and the truth.
   agree with the truth on >= 99.9 % of the pixels.
 - A cut-out plane much larger than a spot light's cone (its triangles are clipped in
   float64 before the depth pass, and the pieces carry their uvs): states agree.
+- The bundled scenes/fence.xml: alignment >= 99.9 %; the shadow map's error at the
+  lattice grows as the map gets coarser (the hard case of docs/hard-cases.md).
 """
 
 from __future__ import annotations
@@ -99,3 +101,23 @@ def test_clipped_pieces_keep_their_uvs(gl):
     assert ev.sum() > 500 and (lt.state == SHADOWED).any()
     assert (sr.gbuffer.shape_id == gb.shape_id).mean() >= MIN_ALIGNMENT
     assert (sr.state[ev] == lt.state[ev]).mean() >= 0.99  # only hole edges may differ
+
+
+def test_fence_scene_aligns_and_coarser_maps_miss_more_of_the_lattice(gl):
+    from shadowcheck.truth import load_scene
+
+    scene = load_scene("scenes/fence.xml")
+    view = scene.views[0].resized(160, 120)
+    light = scene.lights[0]
+    gb, lt = _truth(scene, view, light)
+    ev = (lt.state == LIT) | (lt.state == SHADOWED)
+    wrong = {}
+    with RasterScene(gl, scene) as rs:
+        for res in (256, 2048):
+            sr = rs.shadow(view, light, ShadowConfig(resolution=res))
+            assert (sr.gbuffer.shape_id == gb.shape_id).mean() >= MIN_ALIGNMENT
+            same = ev & (sr.gbuffer.shape_id == gb.shape_id)
+            wrong[res] = float((sr.state[same] != lt.state[same]).mean())
+    fence = [m.shape_id for m in scene.meshes if m.name == "fence"][0]
+    assert ((gb.shape_id != fence) & (gb.shape_id >= 0)).sum() > 0
+    assert wrong[2048] < 0.01 and wrong[256] > 2 * wrong[2048], wrong
