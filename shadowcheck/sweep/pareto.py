@@ -179,12 +179,14 @@ def print_summary(rows: list[dict], console=None, *, only_front: bool = True) ->
         letters = "M = time vs misclassified, S = time vs SSIM, R = time vs RMSE (AO)"
         if "soft" in by_kind:
             letters += ", V = time vs visibility RMSE (area lights)"
+        if "path" in by_kind:
+            letters += ", F = time vs flicker toggle rate, E = time vs per-frame error (camera paths)"
         console.print(f"ms: raster time; {units}; front: {letters}", highlight=False, markup=False)
 
 
 # Front field -> the letter the summary shows.
 FRONT_LETTERS = (("time_vs_misclassified", "M"), ("time_vs_rmse", "R"), ("time_vs_ssim", "S"),
-                 ("time_vs_soft_rmse", "V"))
+                 ("time_vs_soft_rmse", "V"), ("time_vs_toggle_rate", "F"), ("time_vs_frame_misclassified", "E"))
 # The metrics of the summary table per kind (labels and units: shadowcheck.metrics.names); "soft": the
 # shadow runs of an area light.
 SUMMARY_COLUMNS = {
