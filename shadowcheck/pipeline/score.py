@@ -326,7 +326,9 @@ def run_score(scene: Scene, view: View, light: Light, inputs: EngineInputs, *, s
               "threshold": inputs.threshold, "invert": inputs.invert, "flip_y": inputs.flip_y},
               "engine": engine, "metrics": metrics, "registration": registration, "alignment": alignment, **extra,
               **_provenance(info),
-              "command": score_command(scene.path, sensor, light.index, view.width, view.height, inputs)}
+              "command": score_command(scene.path, sensor, light.index, view.width, view.height, inputs,
+                                       extra=tuple(getattr(scene, "params", None).command_args()
+                                                   if getattr(scene, "params", None) else ()))}
     ao = None
     if inputs.ao:
         ao_record, ao = _engine_ao(scene, view, truth_gb, inputs, ao_config or AOTruthConfig(), store, use_cache,

@@ -254,6 +254,7 @@ def views_export(scene: Scene, views: list[tuple[int, View]], config: ShadowConf
         "scene": scene.path,
         "scene_hash": scene.content_hash,
         "origin": np.asarray(scene.origin, np.float64),
+        **(scene.params.as_record() if getattr(scene, "params", None) else {}),  # the -D / -a it was loaded with
         "conventions": dict(CONVENTIONS),
         "config": config.as_dict(),
         "views": [view_export(scene, sensor, view) for sensor, view in views],
