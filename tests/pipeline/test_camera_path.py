@@ -193,6 +193,9 @@ STATIC_CONFIGS = [
     dict(method="lispsm-pssm", cascades=3), dict(method="pssm", cascades=3, blend_width=0.3),
     dict(method="pssm", cascades=3, blend_width=0.3, blend_mode="linear", filter="pcf"),
     dict(method="pssm", cascade_fit="sphere", snap_texels=True, light_rotation="view"),
+    dict(method="sdsm", cascades=3, sdsm_tight_xy=True), dict(method="lispsm-sdsm", cascades=3),
+    dict(method="uniform", filter="pcf-light"),
+    dict(method="shadow-volume"),  # no maps: its lookup at the fixed points is a render of its own
     dict(method="uniform", filter="pcss"), dict(method="uniform", filter="vsm"),
     dict(method="uniform", filter="evsm"), dict(method="uniform", filter="msm"),
 ]
