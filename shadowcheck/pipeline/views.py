@@ -35,9 +35,9 @@ from dataclasses import replace
 import numpy as np
 
 from shadowcheck.catalogue import ShadowConfig, applicable_method
-from shadowcheck.lights.area import AREA
 from shadowcheck.model.camera import gl_projection_matrix, gl_view_matrix, tan_half_fov
 from shadowcheck.model.scene import Light, Scene, View
+from shadowcheck.pipeline.shadow import raster_light
 from shadowcheck.shadowmaps.frames import BIAS
 from shadowcheck.shadowmaps.methods import METHODS, map_set
 
@@ -190,15 +190,6 @@ def map_export(scene: Scene, view: View, light: Light, config) -> dict:
     return out
 
 
-def raster_light(scene: Scene, light: Light) -> Light:
-    """The hard light the raster draws: the light itself, or an area light's proxy (the
-    `--light-model area` proxy of `pipeline.shadow.raster_light`)."""
-    if light.kind != "area":
-        return light
-    lo, hi = scene.bounds()
-    return AREA.proxy(light, scene_size=float(np.linalg.norm(hi - lo)))
-
-
 def light_export(scene: Scene, view: View, light: Light, config) -> dict:
     """One light in world coordinates, and the maps of every map method that applies to it."""
     origin = np.asarray(scene.origin, np.float64)
@@ -221,7 +212,7 @@ def light_export(scene: Scene, view: View, light: Light, config) -> dict:
                           "triangles": int(len(e.triangles)), "area": float(e.total_area),
                           "centroid": e.centroid + origin, "planar": bool(e.planar),
                           "normal": None if e.normal is None else e.normal, "extent": float(e.extent)}
-    drawn = raster_light(scene, light)
+    drawn = raster_light(scene, light)  # an area light's hard proxy (--light-model area), else the light
     if drawn is not light:
         out["proxy"] = {"kind": drawn.kind, "position": np.asarray(drawn.position, np.float64) + origin,
                         "direction": None if drawn.direction is None else np.asarray(drawn.direction, np.float64),

@@ -153,3 +153,20 @@ def test_views_command_json_and_table(tmp_path):
     assert "projection_gl" in stdout and "sensor 0" in stdout
     code, _, err = run(["views", str(scene), "--sensor", "4"])
     assert code == 2 and "--sensor 4" in err and len(err.strip().splitlines()) == 1
+
+
+def test_area_light_export():
+    """scenes/area_penumbra.xml: a 1 x 1 rectangle (scale 0.5 of Mitsuba's [-1, 1]^2) turned to face down
+    (rotate x 90) at y = 4: two triangles, area 1, centroid (0, 4, 0), normal -y, in world coordinates."""
+    from pathlib import Path
+
+    scene = load_scene(Path(__file__).resolve().parents[2] / "scenes" / "area_penumbra.xml")
+    light = views_export(scene, [(0, scene.views[0])])["lights"][0]
+    e = light["emitter"]
+    assert light["kind"] == "area" and e["triangles"] == 2 and e["planar"]
+    assert e["area"] == pytest.approx(1.0, rel=1e-6) and e["extent"] == pytest.approx(1.0, rel=1e-6)
+    assert np.allclose(e["centroid"], [0.0, 4.0, 0.0], atol=1e-6) and np.allclose(e["normal"], [0, -1, 0], atol=1e-6)
+    assert light["proxy"]["kind"] in ("point", "spot")
+    assert np.allclose(light["proxy"]["position"], [0.0, 4.0, 0.0], atol=1e-6)
+    maps = light["shadow_maps"]["cube"] if light["proxy"]["kind"] == "point" else light["shadow_maps"]["uniform"]
+    assert maps["count"] == (6 if light["proxy"]["kind"] == "point" else 1)
