@@ -217,8 +217,8 @@ def load_config(path=None, cwd=None) -> CheckConfig:
                   **entry}
         # -D / -a: the check's own over [defaults]' (defines by name; its folders searched first)
         params = merged_params(from_toml(defaults.get("defines"), defaults.get("search_path"),
-                                         f"{file}: {prefix}defaults", str(base)),
-                               from_toml(entry.get("defines"), entry.get("search_path"), where, str(base)))
+                                         f"{file}: {prefix}defaults.", str(base)),
+                               from_toml(entry.get("defines"), entry.get("search_path"), f"{where}.", str(base)))
         dcfg, ecfg = defaults.get("config", {}), entry.get("config", {})
         if not isinstance(dcfg, dict):
             raise InputError(f"{file}: {prefix}defaults.config: must be a table of shadow-map options")

@@ -98,23 +98,24 @@ def from_cli(defines=(), search_path=(), *, cwd: str | None = None) -> ScenePara
     return SceneParams(tuple(sorted(values.items())), tuple(dict.fromkeys(folders)))
 
 
-def from_toml(defines, search_path, where: str, base: str) -> SceneParams:
+def from_toml(defines, search_path, prefix: str, base: str) -> SceneParams:
     """The SceneParams of a TOML table's `defines = {spp = 16}` and `search_path = ["..."]`
-    (folders relative to `base`, the TOML file's folder). None: not given."""
+    (folders relative to `base`, the TOML file's folder). None: not given. prefix: what
+    messages put before the key ("s.toml: " at the top, "s.toml: scenes[1]." in a table)."""
     values = {}
     if defines is not None:
         if not isinstance(defines, dict):
-            raise InputError(f"{where}.defines: must be a table of NAME = VALUE (e.g. defines = {{spp = 16}})")
+            raise InputError(f"{prefix}defines: must be a table of NAME = VALUE (e.g. defines = {{spp = 16}})")
         for name, value in defines.items():
-            w = f"{where}.defines.{name}"
+            w = f"{prefix}defines.{name}"
             values[_check_name(str(name), w)] = toml_value(value, w)
     folders = []
     if search_path is not None:
         if isinstance(search_path, str):
             search_path = [search_path]
         if not isinstance(search_path, list) or not all(isinstance(p, str) and p for p in search_path):
-            raise InputError(f"{where}.search_path: must be a list of folder paths (relative to the file)")
-        folders = [_folder(p, base, f"{where}.search_path: {p}") for p in search_path]
+            raise InputError(f"{prefix}search_path: must be a list of folder paths (relative to the file)")
+        folders = [_folder(p, base, f"{prefix}search_path: {p}") for p in search_path]
     return SceneParams(tuple(sorted(values.items())), tuple(dict.fromkeys(folders)))
 
 

@@ -126,12 +126,14 @@ def _raw_meta(path: Path) -> dict:
 
 
 def scene_hashes(paths) -> dict[str, str]:
-    """{content hash: label} of scene files (loaded through the loader)."""
+    """{content hash: label} of scene files (loaded through the loader); an item may be a
+    (path, SceneParams) pair: a sweep entry's -D / -a."""
     from shadowcheck.truth.loader import load_scene  # mitsuba/drjit
 
     out = {}
     for p in paths:
-        scene = load_scene(str(p), name=_label(Path(p)))
+        p, params = p if isinstance(p, tuple) else (p, None)
+        scene = load_scene(str(p), name=_label(Path(p)), params=params)
         out[scene.content_hash] = scene.path
     return out
 
@@ -237,10 +239,10 @@ def keep_hashes_for(inputs, *, bundled: bool = True) -> dict[str, str]:
     sweeps, scenes = split_inputs(inputs)
     paths = list(bundled_scenes()) if bundled else []
     paths += scenes
-    for s in sweeps:
-        paths += [Path(e.path) for e in load_sweep(s).scenes]
-    unique = list(dict.fromkeys(Path(p).resolve() for p in paths))
-    return scene_hashes(unique)
+    items = [(Path(p).resolve(), None) for p in paths]
+    for s in sweeps:  # a sweep's scenes with their -D / -a (the same file with other values is another scene)
+        items += [(Path(e.path).resolve(), e.params or None) for e in load_sweep(s).scenes]
+    return scene_hashes(list(dict.fromkeys(items)))
 
 
 def print_entries(entries: list[Entry], console, root) -> None:

@@ -88,7 +88,7 @@ def parse_sweep(data: dict, *, where: str = "<sweep>", base: Path | None = None)
                          f"{', '.join(TOP_LEVEL_KEYS + tuple(kinds))})")
     sensors = _indices(data.get("sensors", [0]), where, "sensors")
     lights = _indices(data.get("lights", [0]), where, "lights")
-    top_params = from_toml(data.get("defines"), data.get("search_path"), where, str(base))
+    top_params = from_toml(data.get("defines"), data.get("search_path"), f"{where}: ", str(base))
     scenes_in = data.get("scenes")
     if isinstance(scenes_in, (str, dict)):
         scenes_in = [scenes_in]
@@ -111,7 +111,7 @@ def parse_sweep(data: dict, *, where: str = "<sweep>", base: Path | None = None)
             path=str(p), label=display_path(p),
             sensors=_indices(entry["sensors"], w, "sensors") if "sensors" in entry else sensors,
             lights=_indices(entry["lights"], w, "lights") if "lights" in entry else lights,
-            params=merged(top_params, from_toml(entry.get("defines"), entry.get("search_path"), w, str(base))),
+            params=merged(top_params, from_toml(entry.get("defines"), entry.get("search_path"), f"{w}.", str(base))),
         ))
     configs = {}
     for name, kind in kinds.items():
