@@ -15,7 +15,7 @@ options as attributes (a `ShadowConfig`).
 | `sdsm`        | directional        | as pssm, and sdsm_tight_xy                   | `sdsm.sdsm_light_spaces` (the receivers' depth range) |
 | `lispsm-sdsm` | directional        | as lispsm-pssm                               | `sdsm.sdsm_light_spaces(warp=True)`    |
 | `cube`        | point              | -                                            | `cube.cube_light_spaces`               |
-| `shadow-volume` | point, spot, directional | -                                    | none: drawn by the technique `shadow-volume` (`raster/techniques/volumes.py`) |
+| `shadow-volume` | point, spot, directional, projector | -                         | none: drawn by the technique `shadow-volume` (`raster/techniques/volumes.py`) |
 
 `cube` is a *sole* method: the only one of its light kind, used whatever method a
 config names (design.md: a point light always uses a cube). `applies(method, kind)`
@@ -249,8 +249,8 @@ def _no_maps(light, view, bounds, config) -> MapSet:
 
 
 #: Shadow volumes (raster/techniques/volumes.py): no maps; the technique of the same name draws them.
-register(MapMethod("shadow-volume", {kind: _no_maps for kind in ("point", "spot", "directional")},
-                   needs="shadow volumes need a point, spot or directional light", technique="shadow-volume"))
+register(MapMethod("shadow-volume", {kind: _no_maps for kind in ("point", "spot", "directional", "projector")},
+                   needs="shadow volumes need a point, spot, directional or projector light", technique="shadow-volume"))
 
 
 def map_method(name: str) -> MapMethod:

@@ -204,9 +204,9 @@ def test_bundled_hard_light_scenes_agree_with_the_truth(gl, name):
 
     scene = load_scene(str(ROOT / "scenes" / f"{name}.xml"))
     width, height = HARD_SIZE if name.startswith("hard/") else (W, H)
-    lights = [light for light in scene.lights if light.kind in ("point", "spot", "directional")]
+    lights = [light for light in scene.lights if light.kind in ("point", "spot", "directional", "projector")]
     if not lights:
-        pytest.skip(f"{name}: no point, spot or directional light")
+        pytest.skip(f"{name}: no point, spot, directional or projector light (area lights: their proxies)")
     if any(getattr(m, "cutout", None) is not None for m in scene.meshes):  # holes: refused, one clear line
         view, light = select(scene, 0, lights[0].index, 32, 24)
         with RasterScene(gl, scene) as rs, pytest.raises(InputError, match="cut-out .* shadow volumes cannot draw holes"):

@@ -46,7 +46,7 @@ APPLICABLE = {
 }
 LIGHTS = {"point": POINT, "spot": SPOT, "directional": SUN, "projector": PROJECTOR}
 #: methods drawn by a technique of their own (no maps; not among a kind's map methods) and their light kinds
-OWN_TECHNIQUE = {"shadow-volume": ("point", "spot", "directional")}
+OWN_TECHNIQUE = {"shadow-volume": ("point", "spot", "directional", "projector")}
 
 
 # --- map methods -------------------------------------------------------------------------
