@@ -55,6 +55,9 @@ RUN_IMAGES = (
     ("soft_errors.png", "Light leaks / over-darkening", "soft_errors"),
     ("visibility_diff.png", "Raster − truth visibility (signed)", None),
 )
+#: A score run's captions (its raster.png / raster_visibility.png are the engine's image).
+ENGINE_CAPTIONS = {"raster.png": "Engine image (scored)", "raster_visibility.png": "Engine visibility",
+                   "ao_raster.png": "Engine AO"}
 SIDE_BY_SIDE = {"truth.png", "raster.png", "classes.png", "error.png", "ao_truth.png", "ao_raster.png",
                 "truth_visibility.png", "raster_visibility.png", "regions.png", "soft_errors.png"}
 # Colour-mapped images with their own colour bar (shown at their own size), and what they mean.
@@ -377,16 +380,19 @@ def run_view(record: dict, folder: Path, *, run_id: str | None = None, back_href
     present = {p.name for p in folder.glob("*.png")} if folder.is_dir() else set()
     images = []
     known = set()
+    engine = record.get("source") == "engine"  # `shadowcheck score`: raster.png is the engine's image
     for name, caption, legend in RUN_IMAGES:
         known.add(name)
         if name in present:
+            if engine and name in ENGINE_CAPTIONS:
+                caption = ENGINE_CAPTIONS[name]
             images.append({"src": name, "caption": caption, "legend": legend, "alt": caption})
     for name in sorted(present - known):
         images.append({"src": name, "caption": name[:-4].replace("_", " "), "legend": None, "alt": name})
     pair = None
     for a, b in COMPARE_PAIRS:
         if a in present and b in present:
-            pair = {"a": a, "b": b, "a_label": "truth", "b_label": "raster"}
+            pair = {"a": a, "b": b, "a_label": "truth", "b_label": "engine" if engine else "raster"}
             break
     side = [im for im in images if im["src"] in SIDE_BY_SIDE]
     heat = [dict(im, note=HEATMAPS[im["src"]]) for im in images if im["src"] in HEATMAPS]
