@@ -287,6 +287,7 @@ def test_score_command_writes_compare_outputs(spot_run, tmp_path):
         assert key in record
     assert record["metrics"]["misclassified_fraction"] == hard.record["metrics"]["misclassified_fraction"]
     assert {p.name for p in out.iterdir()} >= {"truth.png", "raster.png", "error.png", "result.json", "index.html"}
+    assert "Engine image (scored)" in (out / "index.html").read_text()
     assert "misclassified" in stdout
     # the channel of a colour image is chosen with --channel
     rgb = np.repeat(np.round(np.load(engine_file(hard, tmp_path, "m.npy")) * 255).astype(np.uint8)[..., None], 3, -1)
