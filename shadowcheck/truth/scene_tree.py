@@ -124,6 +124,12 @@ def keep_visibility_only(mi, state, edits: TreeEdits) -> None:
             _stub(mi, state, i, "uniform", edits, {"value": 0.5})
         elif t == "Emitter" and plugin[i] in IGNORED_EMITTER_PLUGINS:
             _stub(mi, state, i, "constant", edits)
+        elif t == "Emitter" and plugin[i] == "spot":
+            # a spot's `texture` (its projected pattern) must be spatially varying: a uniform stub is
+            # refused, so the reference goes (the light's cone, not its pattern, decides visibility)
+            for key, c in kids[i]:
+                if key == "texture":
+                    del nodes[i].props[key]
 
 
 def _matrix(value) -> np.ndarray:

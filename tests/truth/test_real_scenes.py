@@ -354,3 +354,48 @@ def test_record_and_reproducing_command_carry_the_flags(tmp_path):
     again = load_scene(str(REAL / "params_spp_res.xml"), params=from_cli(["res=64"], [str(COMMON)]))
     assert again.content_hash == record["scene_hash"]
     assert NO_PARAMS.command_args() == [] and os.path.isdir(COMMON)
+
+
+SHADING_ONLY = """<scene version="3.0.0">
+  <integrator type="volpath"/>
+  <sensor type="perspective">
+    <transform name="to_world"><lookat origin="0,0,5" target="0,0,0" up="0,1,0"/></transform>
+    <sampler type="stratified"><integer name="sample_count" value="16"/></sampler>
+    <film type="specfilm"><integer name="width" value="40"/><integer name="height" value="30"/><rfilter type="lanczos"/></film>
+    <medium type="heterogeneous" name="medium"><volume type="gridvolume" name="sigma_t">
+      <string name="filename" value="smoke.vol"/></volume><phase type="hg"><float name="g" value="0.5"/></phase></medium>
+  </sensor>
+  <emitter type="spot"><transform name="to_world"><lookat origin="0,3,3" target="0,0,0" up="0,1,0"/></transform>
+    <texture type="bitmap" name="texture"><string name="filename" value="gobo.png"/></texture></emitter>
+  <emitter type="envmap"><string name="filename" value="sky.exr"/></emitter>
+  <shape type="sphere">
+    <bsdf type="blendbsdf"><texture type="bitmap" name="weight"><string name="filename" value="w.png"/></texture>
+      <bsdf type="diffuse"/><bsdf type="conductor"/></bsdf>
+    <emitter type="area"><texture type="bitmap" name="radiance"><string name="filename" value="glow.exr"/></texture></emitter>
+  </shape>
+  <shape type="rectangle"><transform name="to_world"><translate z="-1"/><scale value="3"/></transform>
+    <bsdf type="bumpmap"><texture type="bitmap" name="arbitrary"><string name="filename" value="b.png"/></texture>
+      <bsdf type="plastic"/></bsdf></shape>
+</scene>
+"""
+
+
+def test_shading_only_plugins_with_missing_files_are_not_loaded(tmp_path):
+    """A spectral film, a grid-volume medium, a spot light's gobo, an area light's radiance
+    texture, blend and bump BSDFs: none of their files exists, none changes visibility."""
+    (tmp_path / "s.xml").write_text(SHADING_ONLY)
+    scene = load_scene(str(tmp_path / "s.xml"))
+    assert [li.kind for li in scene.lights] == ["spot", "area"]
+    assert scene.ignored_emitters == ("envmap",)
+    assert (scene.views[0].width, scene.views[0].height) == (40, 30)
+    assert [m.source for m in scene.meshes] == ["sphere", "rectangle"]
+
+
+def test_a_spectrum_file_is_read_by_mitsubas_parser_itself(tmp_path):
+    """Mitsuba reads <spectrum filename=...> while parsing, before the tree can be edited:
+    that file must exist (one line naming it)."""
+    path = _scene_xml(tmp_path, '<shape type="sphere"/><emitter type="point"><point name="position" value="1,1,1"/>'
+                      '<spectrum name="intensity" filename="lamp.spd"/></emitter>')
+    with pytest.raises(InputError) as exc:
+        load_scene(path, name="s.xml")
+    assert "lamp.spd" in str(exc.value) and "\n" not in str(exc.value)
