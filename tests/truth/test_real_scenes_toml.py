@@ -127,3 +127,24 @@ thresholds = ["ssim >= 0"]
     with pytest.raises(InputError) as exc:
         load_config(cfg)
     assert "check[0].defines: must be a table" in str(exc.value)
+
+
+def test_reproduced_command_parses_back_to_the_same_scene_params():
+    import shlex
+
+    from shadowcheck.catalogue import ShadowConfig
+    from shadowcheck.cli.ao import ao
+    from shadowcheck.cli.common import command_scene_params
+    from shadowcheck.cli.compare import compare
+    from shadowcheck.model.options import AO_RUN_OPTIONS, ao_run_configs, reproduce_command
+
+    params = SceneParams((("res", "64"), ("title", "a b")), (str(COMMON),))
+    words = shlex.split(reproduce_command("compare", "a b.xml", ShadowConfig.schema, ShadowConfig().as_dict(),
+                                          scene_params=params))
+    ctx = compare.make_context("compare", words[2:])
+    with ctx:
+        assert command_scene_params() == params
+    clean = ao_run_configs({"method": "crytek"})[2]
+    ctx = ao.make_context("ao", shlex.split(reproduce_command("ao", "x.xml", AO_RUN_OPTIONS, clean, scene_params=params))[2:])
+    with ctx:
+        assert command_scene_params() == params
