@@ -90,9 +90,11 @@ class GltfContent:
     content_hash: str = ""
 
 
-def read_gltf(path: str, label: str) -> GltfContent:
-    """Read a .gltf or .glb file (`label`: the name messages use). InputError on bad input."""
-    return _Reader(path, label).run()
+def read_gltf(path: str, label: str, *, search_path=()) -> GltfContent:
+    """Read a .gltf or .glb file (`label`: the name messages use). search_path: folders where
+    buffer and image files are looked for after the file's own folder (Mitsuba's `-a`).
+    InputError on bad input."""
+    return _Reader(path, label, search_path).run()
 
 
 # ----------------------------------------------------------------------------- small checks
@@ -134,9 +136,10 @@ def _without_scale(m: np.ndarray) -> np.ndarray | None:
 
 
 class _Reader:
-    def __init__(self, path: str, label: str):
+    def __init__(self, path: str, label: str, search_path=()):
         self.path = os.path.abspath(path)
         self.folder = os.path.dirname(self.path)
+        self.folders = [self.folder, *[os.path.abspath(f) for f in search_path]]
         self.label = label
         self.binary = path.lower().endswith(".glb")
         self.digest = hashlib.sha256()
@@ -289,7 +292,7 @@ class _Reader:
             name = urllib.parse.unquote(uri)
             if "://" in name:
                 self.fail(f"{tag}.uri {uri!r}: only files beside the scene and data URIs are read")
-            found = os.path.normpath(os.path.join(self.folder, name))
+            found = self._find(name)
             try:
                 with open(found, "rb") as fh:
                     data = fh.read()
@@ -305,6 +308,14 @@ class _Reader:
         self.digest.update(f"buffer {index}\0".encode() + data[:length])
         self.buffers[index] = data[:length]
         return self.buffers[index]
+
+    def _find(self, name: str) -> str:
+        """The first of the search folders that holds `name` (else where it would be beside the file)."""
+        for folder in self.folders:
+            found = os.path.normpath(os.path.join(folder, name))
+            if os.path.exists(found):
+                return found
+        return os.path.normpath(os.path.join(self.folder, name))
 
     def _view_bytes(self, index, where: str) -> tuple[bytes, int, int | None]:
         """(the bytes of bufferViews[index], its length, its byteStride or None)."""
@@ -635,7 +646,7 @@ class _Reader:
             name = f"{where} (data URI)"
         elif isinstance(image.uri, str):
             name = urllib.parse.unquote(image.uri)
-            found = os.path.normpath(os.path.join(self.folder, name))
+            found = self._find(name)
             try:
                 with open(found, "rb") as fh:
                     data = fh.read()

@@ -138,7 +138,7 @@ def load_scene_with_report(source, *, name: str | None = None,
                            params: SceneParams | None = None) -> tuple[Scene, LoadReport]:
     """`load_scene`, also returning a `LoadReport` (dropped triangles, hashed files)."""
     if not isinstance(source, dict) and os.fspath(source).lower().endswith((".gltf", ".glb")):
-        return _load_gltf(source, name)  # shadowcheck.formats.gltf.EXTENSIONS
+        return _load_gltf(source, name, params or NO_PARAMS)  # shadowcheck.formats.gltf.EXTENSIONS
     from shadowcheck.truth import variant
     from shadowcheck.truth.trace import release_memory
 
@@ -1220,16 +1220,17 @@ def check_reach(label: str, raw, origin, views, lights):
                                  f"scene's centre (at most {limit:.0e} is supported{hint})")
 
 
-def _load_gltf(path, name: str | None) -> tuple[Scene, LoadReport]:
+def _load_gltf(path, name: str | None, params: SceneParams = NO_PARAMS) -> tuple[Scene, LoadReport]:
     """A glTF scene (`shadowcheck.formats.gltf`, numpy only: no Mitsuba object is made),
-    re-centred and checked exactly like an XML scene."""
+    re-centred and checked exactly like an XML scene. `-a` folders are searched for its
+    buffer and image files; glTF has no `$name`, so every `-D` is reported unused."""
     from dataclasses import replace
 
     from shadowcheck.formats.gltf import read_gltf
 
     t0 = time.perf_counter()
     label = name or os.fspath(path)
-    content = read_gltf(os.fspath(path), label)
+    content = read_gltf(os.fspath(path), label, search_path=params.search_path)
     origin, meshes, dropped = recentre(label, content.shapes)
     meshes = [replace(m, uvs=uvs, cutout=cutout) if cutout is not None else m
               for m, (uvs, cutout) in zip(meshes, content.surfaces)]  # alphaMode MASK primitives
@@ -1237,8 +1238,9 @@ def _load_gltf(path, name: str | None) -> tuple[Scene, LoadReport]:
     lights = [_shift_light(li, origin) for li in content.lights]
     check_reach(label, content.shapes, origin, views, lights)
     scene = Scene(path=label, meshes=tuple(meshes), views=tuple(views), lights=tuple(lights), origin=origin,
-                  content_hash=hash_with_cutouts(content.content_hash, meshes))
-    return scene, LoadReport(tuple(dropped), tuple(content.files), time.perf_counter() - t0)
+                  content_hash=hash_with_cutouts(content.content_hash, meshes), params=params)
+    return scene, LoadReport(tuple(dropped), tuple(content.files), time.perf_counter() - t0,
+                             unused_defines=tuple(k for k, _ in params.defines))
 
 
 def _shift_view(view: View, origin: np.ndarray) -> View:

@@ -434,3 +434,22 @@ def test_camera_scale_is_dropped(tmp_path):
     # turned 0.4 rad about +y: the view direction -z turns to (-sin 0.4, 0, -cos 0.4)
     np.testing.assert_allclose(scaled.forward, [-math.sin(0.4), 0.0, -math.cos(0.4)], atol=1e-12)
     np.testing.assert_allclose(plain.forward, [0.0, 0.0, -1.0], atol=1e-12)
+
+
+def test_search_path_and_defines(bundled, tmp_path):
+    """`-a DIR` finds a buffer file that is not beside the .gltf; a `-D` is reported unused
+    (glTF has no $name), the record carries both, as for an XML scene."""
+    (tmp_path / "scene").mkdir()
+    (tmp_path / "data").mkdir()
+    shutil.copy(bundled / "boxes.gltf", tmp_path / "scene" / "boxes.gltf")
+    shutil.copy(bundled / "boxes.bin", tmp_path / "data" / "boxes.bin")
+    scene, out = tmp_path / "scene" / "boxes.gltf", tmp_path / "r.json"
+    base = ["compare", str(scene), "--width", "32", "--height", "24", "--reference", str(tmp_path / "ref"),
+            "--json", str(out)]
+    code, _, err = run(base)
+    assert code == 2 and "buffers[0].uri: buffer file not found: boxes.bin" in err
+    code, _, err = run(base + ["-a", str(tmp_path / "data"), "-D", "spp=4"])
+    assert code == 0, err
+    assert f"{scene}: -D spp: the scene does not use $spp" in err
+    record = json.loads(out.read_text())
+    assert record["scene_search_path"] == [str(tmp_path / "data")] and record["scene_defines"] == {"spp": "4"}
