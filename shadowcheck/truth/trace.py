@@ -387,6 +387,8 @@ class TruthScene:
             b1 = np.clip((g22 * r1 - g12 * r2) / den, 0.0, 1.0)
             b2 = np.clip((g11 * r2 - g12 * r1) / den, 0.0, 1.0 - b1)
         ok = np.isfinite(t_new) & (t_new > 0) & (t_new < hits.t[sel])
+        if self.cutouts is not None:  # the exact re-hit must not land in a hole of a cut-out (truth/cutout.py)
+            ok &= ~self.cutouts.holes(prim2, np.stack([b1, b2], -1))
         sel = sel[ok]
         t, prim, uv = hits.t.copy(), hits.prim.copy(), hits.uv.copy()
         t[sel], prim[sel] = t_new[ok], prim2[ok]
