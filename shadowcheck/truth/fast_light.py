@@ -36,6 +36,7 @@ import numpy as np
 from shadowcheck.lights import light_kind
 from shadowcheck.model.buffers import BACKGROUND, FACING_AWAY, LIT, OUTSIDE, SHADOWED, GBuffer, LightTruth
 from shadowcheck.model.scene import Light
+from shadowcheck.truth.hits import occluder_distances
 
 # Receivers per kernel launch: bounds the Dr.Jit working set (~70 bytes per receiver
 # in flight: uploaded position and normal, float32 rays, hits, the two results).
@@ -74,12 +75,10 @@ def _plane_buffers(ts):
 
 
 def _light_constants(ts, light: Light, kind) -> list[float]:
-    from shadowcheck.truth.trace import SHADOW_RAY_END_REL
-
     pos = [0.0] * 3 if light.position is None else [float(x) for x in np.asarray(light.position, np.float64)]
     direction = [0.0] * 3 if light.direction is None else [float(x) for x in np.asarray(light.direction, np.float64)]
     cos_cut = float(np.cos(np.radians(light.cutoff_deg))) if kind.name == "spot" else 0.0
-    return pos + direction + [cos_cut, 2.0 * ts.scale + 1.0, 1.0 - SHADOW_RAY_END_REL]
+    return pos + direction + [cos_cut, 2.0 * ts.scale + 1.0, 1.0 - ts.shadow_ray_end_rel]
 
 
 def _kernel(ts, kind, consts, P, N, S, m: int):
@@ -87,8 +86,6 @@ def _kernel(ts, kind, consts, P, N, S, m: int):
     float32 occluder distances of m pixels (float32 positions P and normals N, flat
     xyz, and Int32 shape ids S of the G-buffer)."""
     import drjit as dr
-
-    from shadowcheck.truth.trace import _HALF_ULP, SHADOW_RAY_BASE_ULPS, SHADOW_RAY_PLANE_ULPS
 
     mi = ts.mitsuba
     F64, F32, U32, I32, B = mi.Float64, mi.Float, mi.UInt32, mi.Int32, mi.Bool
@@ -128,7 +125,7 @@ def _kernel(ts, kind, consts, P, N, S, m: int):
         trace &= ~outside
     # TruthScene._shadow_rays_of: origin off the surface, then the kind's shadow ray
     amax = dr.maximum(dr.maximum(dr.abs(p[0]), dr.abs(p[1])), dr.abs(p[2]))
-    s = (SHADOW_RAY_BASE_ULPS * _HALF_ULP) * amax
+    s = (ts.shadow_ray_base_ulps * ts.half_ulp) * amax
     o = [p[c] + s * n[c] for c in range(3)]
     if kind.name == "directional":  # kind.shadow_rays: to_light, reach
         d = tl
@@ -149,7 +146,7 @@ def _kernel(ts, kind, consts, P, N, S, m: int):
     fn = [dr.gather(F64, buf["nrm"], prim * 3 + c, hit) for c in range(3)]
     pv = [fn[c] * (p[c] - dr.gather(F64, buf["v0"], prim * 3 + c, hit)) for c in range(3)]
     off = dr.abs((pv[0] + pv[1]) + pv[2])
-    limit = (SHADOW_RAY_PLANE_ULPS * _HALF_ULP) * dr.maximum(F64(dr.gather(F32, buf["reach"], prim, hit)), amax)
+    limit = (ts.shadow_ray_plane_ulps * ts.half_ulp) * dr.maximum(F64(dr.gather(F32, buf["reach"], prim, hit)), amax)
     skip = hit & (off <= limit + eps * (dr.abs(pv[0]) + dr.abs(pv[1]) + dr.abs(pv[2])))
     redo |= skip
     blocked = hit & ~skip
@@ -164,8 +161,6 @@ def _kernel(ts, kind, consts, P, N, S, m: int):
 
 def light(ts, gb: GBuffer, light: Light) -> LightTruth:
     """`TruthScene.light` in Dr.Jit kernels (point, spot and directional lights)."""
-    from shadowcheck.truth.trace import _occluder_distances
-
     mi = ts.mitsuba
     kind = light_kind(light)
     shape = gb.shape
@@ -195,7 +190,7 @@ def light(ts, gb: GBuffer, light: Light) -> LightTruth:
             if suspect:
                 hits = ts._mend_shadow_hits(pt, o, d, maxt, hits, np.ones(len(pt), bool))
             sub[trace] = np.where(hits.hit, SHADOWED, LIT).astype(np.uint8)
-            o_sub[trace] = _occluder_distances(pt, o, d, hits)
+            o_sub[trace] = occluder_distances(pt, o, d, hits)
         state_flat[rows] = sub
         occ_flat[rows] = o_sub.astype(np.float32)
 

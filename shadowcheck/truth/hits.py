@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from shadowcheck.lights.base import norm3
+
 # Leak repair: distance between a suspect ray and its re-traced twin, relative to
 # the scene scale (16 ulps of float32 coordinates of the scene's size; far below
 # a pixel footprint, far above Embree's non-watertight band at edges).
@@ -36,3 +38,12 @@ class RayHits:
     @property
     def hit(self) -> np.ndarray:
         return self.prim >= 0
+
+
+def occluder_distances(pt, o, d, hits: RayHits) -> np.ndarray:
+    """(M,) float64 distance from each receiver pt to its shadow ray's (o + t d) occluder
+    (inf: none); the numpy light pass and its Dr.Jit fast path share it."""
+    blocked = hits.hit
+    dist = np.full(len(o), np.inf)
+    dist[blocked] = norm3(o[blocked] + hits.t[blocked, None].astype(np.float64) * d[blocked] - pt[blocked])
+    return dist

@@ -42,12 +42,11 @@ import time
 import numpy as np
 
 from shadowcheck.lights import light_kind
-from shadowcheck.lights.base import norm3
 from shadowcheck.model import camera
 from shadowcheck.model.buffers import (BACKGROUND, FACING_AWAY, LIT, OUTSIDE, SHADOWED, AOTruth, GBuffer, LightTruth,
                                        SoftLightTruth, Truth)
 from shadowcheck.model.scene import Light, Scene, View
-from shadowcheck.truth.hits import LEAK_DEPTH_JUMP, LEAK_NUDGE_REL, RayHits
+from shadowcheck.truth.hits import LEAK_DEPTH_JUMP, LEAK_NUDGE_REL, RayHits, occluder_distances
 
 # Shadow-ray origin offset, relative to the scene scale (`TruthScene.scale`: the
 # bounding-box diagonal of a re-centred scene). Positions reach us rounded to
@@ -114,6 +113,9 @@ class TruthScene:
     #: The shadow rays' origin offset and end (for tracers in other modules: truth/area.py).
     shadow_ray_base_ulps = SHADOW_RAY_BASE_ULPS
     shadow_ray_end_rel = SHADOW_RAY_END_REL
+    #: ... and the receiver-plane tolerance and the float32 rounding bound (for truth/fast_light.py)
+    shadow_ray_plane_ulps = SHADOW_RAY_PLANE_ULPS
+    half_ulp = _HALF_ULP
 
     def __init__(self, scene: Scene, *, offset_rel: float = SHADOW_RAY_OFFSET_REL):
         from shadowcheck.truth import variant
@@ -492,7 +494,7 @@ class TruthScene:
             tsub = np.where(blocked, SHADOWED, LIT).astype(np.uint8)
             sub[trace] = tsub
             occ_sub = np.full(len(p), np.inf)
-            occ_sub[trace] = _occluder_distances(pt, o, d, hits)
+            occ_sub[trace] = occluder_distances(pt, o, d, hits)
             occ[cov] = occ_sub.astype(np.float32)
         state[cov] = sub
         return LightTruth(state=state, occluder_distance=occ)
@@ -529,14 +531,6 @@ class TruthScene:
             t[keep], prim[keep], uv[keep] = repaired.t[keep], repaired.prim[keep], repaired.uv[keep]
             hits = RayHits(t, prim, uv)
         return hits
-
-
-def _occluder_distances(pt, o, d, hits: RayHits) -> np.ndarray:
-    """(M,) float64 distance from each receiver to its shadow ray's occluder (inf: none)."""
-    blocked = hits.hit
-    dist = np.full(len(o), np.inf)
-    dist[blocked] = norm3(o[blocked] + hits.t[blocked, None].astype(np.float64) * d[blocked] - pt[blocked])
-    return dist
 
 
 def _absmax3(x: np.ndarray) -> np.ndarray:

@@ -117,7 +117,13 @@ def test_small_axis_helpers_are_numpys_reductions_bit_for_bit():
 
 
 # --------------------------------------------------------------------------- every bundled scene
-ALL_SCENES = sorted(str(p.relative_to(SCENES)) for p in SCENES.rglob("*.xml"))
+# scenes/real/common/parts.xml is an include fragment (no sensor); the corpus scenes that
+# need Mitsuba's -D / -a get them as their own tests do (tests/truth/test_real_scenes.py).
+FRAGMENTS = {"real/common/parts.xml"}
+SCENE_PARAMS = {"real/params_spp_res.xml": {"defines": ["res=64"]},
+                "real/curves.xml": {"search_path": [str(SCENES / "real" / "common")]},
+                "real/include_ref.xml": {"search_path": [str(SCENES / "real" / "common")]}}
+ALL_SCENES = sorted(n for n in (str(p.relative_to(SCENES)) for p in SCENES.rglob("*.xml")) if n not in FRAGMENTS)
 
 
 @pytest.mark.parametrize("name", ALL_SCENES)
@@ -126,9 +132,10 @@ def test_fast_passes_are_the_numpy_references_on_every_bundled_scene(name, monke
     occluder distances, the Dr.Jit passes against the numpy references, bit for bit:
     once in one chunk, once in chunks smaller than a row pair (chunk seams inside the
     spike test's and the neighbour test's windows)."""
+    from shadowcheck.model.scene_params import from_cli
     from shadowcheck.truth import fast, fast_light
 
-    scene = load_scene(str(SCENES / name))
+    scene = load_scene(str(SCENES / name), params=from_cli(**SCENE_PARAMS.get(name, {})))
     with TruthScene(scene) as ts:
         view = scene.view(0).resized(96, 61)
         ref = ts._gbuffer_numpy(view)
