@@ -11,7 +11,7 @@ from shadowcheck.pipeline.outputs import write_outputs
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.shadow import select
 from shadowcheck.report import render_run_page
-from shadowcheck.model.options import AO_RUN_OPTIONS, ao_run_configs
+from shadowcheck.model.options import AO_RUN_OPTIONS, TIMING_OPTIONS, ao_run_configs
 
 
 def _print_record(record: dict) -> None:
@@ -27,19 +27,20 @@ def _print_record(record: dict) -> None:
     click.echo(f"  truth: {t['samples']} samples/px, mean stderr {f(t['mean_stderr'], '.2e')}, "
                + ("from the reference store" if tm["truth_cached"] else f"{tm['truth_s']:.2f} s"))
     passes = ", ".join(f"{k} {v * 1e3:.2f} ms" for k, v in tm["raster_passes"].items())
-    click.echo(f"  raster: {passes} ({tm['timer']}, {tm['device']})")
+    click.echo(f"  raster: {passes} (median of {tm['frames']} frames; {tm['timer']}, {tm['device']})")
 
 
 @click.command("ao")
 @scene_arg
 @view_options
 @schema_options(AO_RUN_OPTIONS)
+@schema_options(TIMING_OPTIONS)
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None, help="Write the result object here.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Write ao_truth.png, ao_raster.png, ao_diff.png, result.json and a report page here.")
 @force_option
 def ao(scene, sensor, width, height, method, radius, samples, truth_samples, seed, bias, blur, blur_depth_sigma,
-       json_path, out_dir, force, no_cache, reference_dir):
+       timing_frames, json_path, out_dir, force, no_cache, reference_dir):
     """Compare screen-space AO of one view with the ray-traced AO truth."""
     ssao, truth, _ = ao_run_configs(dict(method=method, radius=radius, samples=samples, bias=bias, blur=blur,
                                          blur_depth_sigma=blur_depth_sigma, truth_samples=truth_samples, seed=seed))
@@ -47,7 +48,8 @@ def ao(scene, sensor, width, height, method, radius, samples, truth_samples, see
     check_out_folder(out_dir, force=force)
     sc = load(scene)
     view, _ = select(sc, sensor, None, width, height)
-    run = run_ao(sc, view, ssao, truth, sensor=sensor, store=ReferenceStore(reference_dir), use_cache=not no_cache)
+    run = run_ao(sc, view, ssao, truth, sensor=sensor, store=ReferenceStore(reference_dir), use_cache=not no_cache,
+                 timing_frames=timing_frames)
     for message in run.warnings:
         warn(message)
     _print_record(run.record)

@@ -16,7 +16,7 @@ from shadowcheck.cli.common import (config_from, force_option, light_option, loa
                                     shadow_options, view_options, warn)
 from shadowcheck.console import print_compare
 from shadowcheck.files import check_out_folder, check_output_paths
-from shadowcheck.model.options import AreaTruthConfig
+from shadowcheck.model.options import TIMING_OPTIONS, AreaTruthConfig
 from shadowcheck.pipeline.outputs import write_outputs
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.shadow import (AREA_EXTRA_OPTIONS, raster_light, require_proxy_applicable, run_shadow,
@@ -30,6 +30,7 @@ from shadowcheck.report import render_run_page
 @light_option
 @shadow_options
 @schema_options(AREA_EXTRA_OPTIONS)
+@schema_options(TIMING_OPTIONS)
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None, help="Write the result object here.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Write PNGs, result.json and a report page here.")
@@ -38,7 +39,7 @@ from shadowcheck.report import render_run_page
               help="Camera path file (TOML: frames, [[keyframe]] origin/target/up/fov): score every frame and the "
                    "flicker at fixed world points (docs/paths.md).")
 def compare(scene, sensor, width, height, no_cache, reference_dir, light_index, json_path, out_dir, force, light_model,
-            light_samples, light_seed, light_target_stderr, path_file=None, **kwargs):
+            light_samples, light_seed, light_target_stderr, timing_frames, path_file=None, **kwargs):
     """Compare a shadow-mapped raster of one view and light with the ray-traced truth
     (an area light: its soft truth and the soft metrics)."""
     config = config_from(kwargs)
@@ -65,7 +66,8 @@ def compare(scene, sensor, width, height, no_cache, reference_dir, light_index, 
             warn(f"{sc.path}: {', '.join(given)}: light {light.index} is a {light.kind} light; "
                  "the area-light options apply to area lights only")
     run = run_shadow(sc, view, light, config, sensor=sensor, store=ReferenceStore(reference_dir),
-                     use_cache=not no_cache, light_model=light_model, area_truth_config=truth_config)
+                     use_cache=not no_cache, light_model=light_model, area_truth_config=truth_config,
+                     timing_frames=timing_frames)
     for message in run.warnings:
         warn(message)
     print_compare(run.record)

@@ -136,6 +136,9 @@ class ShadowRaster:
     cost: what a technique counts of its own work beyond timings (shadow volumes:
     silhouette edges, extruded triangles, fill), by name; the record's "cost" (empty:
     no such key).
+    frame_times: timings over several frames (`pipeline.frames.FrameTimes`: median,
+    min, max per pass and of the frame total; then `timings` are the per-pass
+    medians); None: one frame, `timings` as measured.
     """
 
     gbuffer: GBuffer
@@ -154,3 +157,4 @@ class ShadowRaster:
     timer: str = "wall clock after glFinish"
     device: str = ""
     cost: dict = field(default_factory=dict)
+    frame_times: object = None

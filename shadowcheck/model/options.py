@@ -343,6 +343,14 @@ AO_RUN_TRUTH_OPTIONS = OptionSet("AO truth", (
 #: An AO run's whole `config`: SSAO options + truth_samples + seed (the truth radius is the SSAO radius).
 AO_RUN_OPTIONS = OptionSet("AO", (*SSAO_OPTIONS, *AO_RUN_TRUTH_OPTIONS))
 
+#: Raster timing (`pipeline/frames.py`): every run times its raster passes over this many
+#: frames after one warm-up frame; timing.raster_s is their median.
+TIMING_OPTIONS = OptionSet("raster timing", (
+    Option("timing_frames", int, 5, "Raster frames timed after one untimed warm-up frame: timing.raster_s and "
+           "timing.raster_passes are their medians (min and max beside them).", unit="frames", low=1, high=1000),
+))
+TIMING_FRAMES = TIMING_OPTIONS["timing_frames"].default
+
 #: How the `truth` command spells the AO truth options.
 TRUTH_COMMAND_AO_FLAGS = {"radius": "--ao-radius", "samples": "--ao-samples", "seed": "--ao-seed"}
 

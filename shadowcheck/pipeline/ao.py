@@ -22,8 +22,9 @@ from shadowcheck.metrics.alignment import alignment
 from shadowcheck.metrics.ao import ao_metrics
 from shadowcheck.metrics.ssim import ssim_undefined
 from shadowcheck.model.buffers import AOTruth, GBuffer
-from shadowcheck.model.options import AO_TRUTH_TARGET_STDERR, AOTruthConfig, SSAOConfig
+from shadowcheck.model.options import AO_TRUTH_TARGET_STDERR, TIMING_FRAMES, AOTruthConfig, SSAOConfig
 from shadowcheck.model.scene import Scene, View
+from shadowcheck.pipeline.frames import timed_frames
 from shadowcheck.pipeline.images import BACKGROUND_RGB, save_heatmap, save_png
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.shadow import run_provenance, second_seed
@@ -41,7 +42,8 @@ DIFF_RANGE = 0.5
 
 @dataclass
 class AORaster:
-    """The raster side of one run: its G-buffer, the SSAO result and per-pass timings."""
+    """The raster side of one run: its G-buffer, the SSAO result and per-pass timings
+    (frame_times: over several frames, `pipeline.frames`; timings then the medians)."""
 
     gbuffer: GBuffer
     ao: np.ndarray
@@ -50,22 +52,28 @@ class AORaster:
     timings: dict
     timer: str
     device: str
+    frame_times: object = None
 
 
-def ao_raster(scene: Scene, view: View, config: SSAOConfig, gl=None) -> AORaster:
-    """Raster G-buffer + SSAO of one view (creates a GL context unless given one)."""
+def ao_raster(scene: Scene, view: View, config: SSAOConfig, gl=None, *, timing_frames: int = TIMING_FRAMES) -> AORaster:
+    """Raster G-buffer + SSAO of one view (creates a GL context unless given one), its
+    passes timed over `timing_frames` frames after a warm-up (`pipeline.frames`)."""
     from shadowcheck.raster.context import gl_context  # moderngl: only where a raster is drawn
     from shadowcheck.raster.gbuffer import RasterScene  # moderngl
     from shadowcheck.raster.ssao import SSAORenderer  # moderngl
 
     if gl is None:
         with gl_context() as own:
-            return ao_raster(scene, view, config, own)
+            return ao_raster(scene, view, config, own, timing_frames=timing_frames)
     with RasterScene(gl, scene) as rs, SSAORenderer(gl) as ssao:
-        gb = rs.gbuffer(view)
-        res = ssao.render(gb, view, config)
-        timings = {"gbuffer": rs.timings.get("gbuffer", 0.0), **res.timings}
-    return AORaster(gbuffer=gb, ao=res.ao, raw=res.raw, taps=res.taps, timings=timings, timer=res.timer, device=res.device)
+        def frame():
+            gb = rs.gbuffer(view)
+            res = ssao.render(gb, view, config)
+            timings = {"gbuffer": rs.timings.get("gbuffer", 0.0), **res.timings}
+            return AORaster(gbuffer=gb, ao=res.ao, raw=res.raw, taps=res.taps, timings=timings, timer=res.timer,
+                            device=res.device)
+
+        return timed_frames(frame, timing_frames)
 
 
 def noise_floor(truth_gb: GBuffer, truth: AOTruth, truth_b: AOTruth, raster: AORaster) -> dict:
@@ -180,7 +188,7 @@ class AORun:
 
 
 def run_ao(scene: Scene, view: View, ssao: SSAOConfig, truth: AOTruthConfig, *, sensor: int,
-           store: ReferenceStore | None, use_cache: bool = True, gl=None) -> AORun:
+           store: ReferenceStore | None, use_cache: bool = True, gl=None, timing_frames: int = TIMING_FRAMES) -> AORun:
     """The ao kind's composition: AO truth from the store (traced and stored on a miss,
     or always when use_cache is False), SSAO (in `gl`, else a context of its own),
     metrics and the record. `view`: from `pipeline.shadow.select`. The SSAO and truth
@@ -194,7 +202,7 @@ def run_ao(scene: Scene, view: View, ssao: SSAOConfig, truth: AOTruthConfig, *, 
                               use_cache=use_cache)
     info = TruthInfo(info.cached and info_b.cached, info.seconds + info_b.seconds, info.key,
                      join_warnings(info.warning, info_b.warning))
-    raster = ao_raster(scene, view, ssao, gl)
+    raster = ao_raster(scene, view, ssao, gl, timing_frames=timing_frames)
     record, pixel_images = result_record(scene, sensor, view, ssao, truth, truth_gb, t, raster, info, truth_b=t_b)
     record["truth_key_noise_floor"] = info_b.key
     warnings = ([info.warning] if info.warning else []) + score_warnings(scene, view, truth_gb,

@@ -25,8 +25,8 @@ from shadowcheck.raster.techniques import technique
 from shadowcheck.raster.techniques.soft import emitter_size
 from shadowcheck.errors import InputError
 from shadowcheck.jsonio import finite
-from shadowcheck.model.options import (AREA_TRUTH_OPTIONS, LIGHT_MODEL_OPTIONS, MAX_PIXELS, MAX_SEED, VIEW_OPTIONS,
-                                       AreaTruthConfig, OptionSet, Spelling)
+from shadowcheck.model.options import (AREA_TRUTH_OPTIONS, LIGHT_MODEL_OPTIONS, MAX_PIXELS, MAX_SEED, TIMING_FRAMES,
+                                       VIEW_OPTIONS, AreaTruthConfig, OptionSet, Spelling)
 from shadowcheck.metrics.alignment import alignment
 from shadowcheck.metrics.map_use import map_use_metrics
 from shadowcheck.metrics.shadow import shadow_metrics
@@ -34,6 +34,7 @@ from shadowcheck.metrics import soft as soft_metric_fns
 from shadowcheck.metrics.ssim import ssim_undefined
 from shadowcheck.shadowmaps.methods import map_set
 from shadowcheck.provenance import machine, package_versions
+from shadowcheck.pipeline.frames import FrameTimes, timed_frames
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.truth_cache import (TruthInfo, area_truth, join_warnings,  # noqa: F401  (TruthInfo: this API)
                                              shadow_truth)
@@ -85,17 +86,19 @@ def select(scene: Scene, sensor: int, light_index: int | None, width: int | None
     return view, scene.light(light_index)
 
 
-def shadow_raster(scene: Scene, view: View, light: Light, config: ShadowConfig, gl=None) -> ShadowRaster:
-    """Shadow-mapped raster of one view and light (creates a GL context unless given one)."""
+def shadow_raster(scene: Scene, view: View, light: Light, config: ShadowConfig, gl=None, *,
+                  timing_frames: int = TIMING_FRAMES) -> ShadowRaster:
+    """Shadow-mapped raster of one view and light (creates a GL context unless given one),
+    its passes timed over `timing_frames` frames after a warm-up (`pipeline.frames`)."""
     from shadowcheck.raster.context import gl_context  # moderngl: only where a raster is drawn
     from shadowcheck.raster.gbuffer import RasterScene  # moderngl
 
     if gl is None:
         with gl_context() as own:
-            return shadow_raster(scene, view, light, config, own)
+            return shadow_raster(scene, view, light, config, own, timing_frames=timing_frames)
     try:
         with RasterScene(gl, scene) as rs:
-            return rs.shadow(view, light, config)
+            return timed_frames(lambda: rs.shadow(view, light, config), timing_frames)
     except InputError as exc:  # the raster names the light or option: say which scene
         message = str(exc)
         if message.startswith(scene.path):
@@ -199,13 +202,15 @@ def result_record(scene: Scene, sensor: int, view: View, light: Light, config: S
 
 def run_provenance(info: TruthInfo, raster) -> dict:
     """The record keys every run kind shares: timings (what each one measured, on
-    what device), the truth entry, the machine and the versions (invariant 6)."""
+    what device; the raster's over its frames: `pipeline.frames`), the truth entry, the
+    machine and the versions (invariant 6)."""
+    frames = getattr(raster, "frame_times", None) or FrameTimes.single(raster.timings)
     return {
         "timing": {
             "truth_s": info.seconds,
             "truth_cached": info.cached,
-            "raster_s": float(sum(raster.timings.values())),  # every pass, the G-buffer included
-            "raster_passes": dict(raster.timings),
+            # every pass, the G-buffer included: raster_s the median frame total, raster_passes per-pass medians
+            **frames.record(),
             "timer": raster.timer,
             "device": raster.device,
         },
@@ -260,7 +265,7 @@ class ShadowRun:
 
 def run_shadow(scene: Scene, view: View, light: Light, config: ShadowConfig, *, sensor: int,
                store: ReferenceStore | None, use_cache: bool = True, gl=None, light_model: str = DEFAULT_LIGHT_MODEL,
-               area_truth_config=None):
+               area_truth_config=None, timing_frames: int = TIMING_FRAMES):
     """The shadow kind's composition: truth from the store (traced and stored on a miss,
     or always when use_cache is False), the shadow-mapped raster (in `gl`, else a
     context of its own), metrics and the record. `view`, `light`: from `select`.
@@ -275,11 +280,11 @@ def run_shadow(scene: Scene, view: View, light: Light, config: ShadowConfig, *, 
     does not apply to the light is an InputError before anything is traced."""
     if light.kind == "area":
         return run_soft(scene, view, light, config, sensor=sensor, store=store, use_cache=use_cache, gl=gl,
-                        light_model=light_model, truth_config=area_truth_config)
+                        light_model=light_model, truth_config=area_truth_config, timing_frames=timing_frames)
     require_applicable(config.method, light, "config.method")
     require_technique(config)
     truth_gb, truth_light, info = shadow_truth(scene, view, light, store=store, use_cache=use_cache)
-    raster = shadow_raster(scene, view, light, config, gl)
+    raster = shadow_raster(scene, view, light, config, gl, timing_frames=timing_frames)
     record, pixel_images = result_record(scene, sensor, view, light, config, truth_gb, truth_light, raster, info)
     warnings = ([info.warning] if info.warning else []) + coverage_warnings(scene, truth_gb, truth_light, raster)
     state = truth_light.state
@@ -348,7 +353,8 @@ def caster_scene(scene: Scene, shape_id: int) -> Scene:
     return replace(scene, meshes=meshes)
 
 
-def soft_raster(scene: Scene, view: View, light: Light, proxy: Light, config: ShadowConfig, gl=None) -> ShadowRaster:
+def soft_raster(scene: Scene, view: View, light: Light, proxy: Light, config: ShadowConfig, gl=None, *,
+                timing_frames: int = TIMING_FRAMES) -> ShadowRaster:
     """The raster of an area light: the G-buffer of the whole scene (the camera sees the
     emitter), the proxy's shadows with the emitter's shape left out of the casters
     (`caster_scene`). timings: 'gbuffer' first, then the technique's passes, as for a hard light."""
@@ -357,19 +363,22 @@ def soft_raster(scene: Scene, view: View, light: Light, proxy: Light, config: Sh
 
     if gl is None:
         with gl_context() as own:
-            return soft_raster(scene, view, light, proxy, config, own)
+            return soft_raster(scene, view, light, proxy, config, own, timing_frames=timing_frames)
     casters = caster_scene(scene, light.emitter.shape_id)
     try:
         with RasterScene(gl, scene) as full, RasterScene(gl, casters) as shadowing:
-            gbuffer = full.gbuffer(view)
-            seconds = full.timings["gbuffer"]
-            raster = shadowing.shadow(view, proxy, config, gbuffer)
+            def frame():
+                gbuffer = full.gbuffer(view)
+                seconds = full.timings["gbuffer"]
+                raster = shadowing.shadow(view, proxy, config, gbuffer)
+                return replace(raster, timings={"gbuffer": seconds, **raster.timings})
+
+            return timed_frames(frame, timing_frames)
     except InputError as exc:  # the raster names the light or option: say which scene
         message = str(exc)
         if message.startswith(scene.path):
             raise
         raise InputError(f"{scene.path}: {message}") from None
-    return replace(raster, timings={"gbuffer": seconds, **raster.timings})
 
 
 def soft_truth(scene: Scene, view: View, light: Light, truth_config, *, store: ReferenceStore | None,
@@ -529,7 +538,7 @@ class SoftRun:
 
 def run_soft(scene: Scene, view: View, light: Light, config: ShadowConfig, *, sensor: int,
              store: ReferenceStore | None, use_cache: bool = True, gl=None, light_model: str = DEFAULT_LIGHT_MODEL,
-             truth_config=None) -> SoftRun:
+             truth_config=None, timing_frames: int = TIMING_FRAMES) -> SoftRun:
     """The shadow kind's composition for an area light (see the section comment above):
     the proxy (`raster_light`; a method that does not apply to its kind is an InputError
     before anything is traced), the two truth estimates (`soft_truth`), the raster
@@ -540,7 +549,7 @@ def run_soft(scene: Scene, view: View, light: Light, config: ShadowConfig, *, se
     require_technique(config)
     truth_gb, truth, truth_b, info, key_b = soft_truth(scene, view, light, truth_config, store=store,
                                                        use_cache=use_cache)
-    raster = soft_raster(scene, view, light, proxy, config, gl)
+    raster = soft_raster(scene, view, light, proxy, config, gl, timing_frames=timing_frames)
     record, pixel_images = soft_record(scene, sensor, view, light, proxy, config, light_model, truth_config, truth_gb,
                                        truth, truth_b, raster, info, key_b)
     warnings = ([info.warning] if info.warning else []) + soft_coverage_warnings(scene, truth_gb, truth, raster)
