@@ -743,7 +743,8 @@ class _Loader:
                 majority = bool(back[decided].sum() * 2 > decided.sum())
             else:  # no face could ask (another surface within a hair of all of them): Mitsuba's flag, which
                 # turns our winding's side (its own mesh buffers; our analytic tessellations wind outward / +z)
-                node = self.state.nodes[self.shape_nodes[sid]] if len(self.shape_nodes) == len(shapes) else None
+                node = self.state.nodes[self.shape_nodes[sid]] \
+                    if len(self.shape_nodes) == len(shapes) and self.shape_nodes[sid] >= 0 else None
                 majority = bool(node is not None and _peek(node.props, "flip_normals", False))
             out[sid] = np.where(decided, back, majority)
             del si, ray, same

@@ -144,10 +144,16 @@ def flatten_instances(mi, state, edits: TreeEdits, where) -> None:
     root = nodes[0]
     shape_type = mi.ObjectType.Shape
     plugin = lambda i: nodes[i].props.plugin_name()  # noqa: E731
-    for key, c in children(mi, root):
-        if nodes[c].type != shape_type:
+    props = root.props
+    for key in props.keys():
+        kind = props.type(key)
+        if kind == mi.Properties.Type.Object and isinstance(props.get(key), mi.Shape):
+            edits.slots.append(("shape", -1))  # a dict's ready-made Mitsuba shape: no node of its own
             continue
-        if plugin(c) == "shapegroup":
+        if kind != mi.Properties.Type.ResolvedReference:
+            continue
+        c = int(props.get(key).index())
+        if nodes[c].type != shape_type or plugin(c) == "shapegroup":
             continue
         edits.slots.append(("instance" if plugin(c) == "instance" else "shape", c))
     used_groups: list[int] = []

@@ -399,3 +399,15 @@ def test_a_spectrum_file_is_read_by_mitsubas_parser_itself(tmp_path):
     with pytest.raises(InputError) as exc:
         load_scene(path, name="s.xml")
     assert "lamp.spd" in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_a_dict_with_a_ready_made_mitsuba_mesh_keeps_its_place():
+    """A dict scene may hold Mitsuba objects (no parse node of their own): they are shapes in
+    dict order like the others."""
+    from shadowcheck.truth import variant
+
+    mi = variant.mitsuba()
+    mesh = _mitsuba_mesh(mi, np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))
+    scene = load_scene({"type": "scene", "ball": {"type": "sphere"}, "tri": mesh, "cam": {"type": "perspective"}})
+    assert [(m.shape_id, m.name, m.source, len(m.faces)) for m in scene.meshes][1] == (1, "tri", "mesh", 1)
+    assert scene.meshes[0].source == "sphere"
