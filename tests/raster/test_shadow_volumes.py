@@ -259,3 +259,24 @@ def test_the_record_carries_the_volume_cost_the_metric_table_names(gl):
     assert record["timing"]["raster_s"] == pytest.approx(sum(record["timing"]["raster_passes"].values()))
     plain = run_shadow(scene, view, light, ShadowConfig(resolution=256), sensor=0, store=None, gl=gl).record
     assert "cost" not in plain
+
+
+def test_compare_takes_the_method_and_refuses_a_filter_beside_it(tmp_path):
+    """`compare --method shadow-volume` through the CLI: exit 0 and a record with the cost; with
+    --filter pcf one line on stderr, exit 2, no --json written."""
+    import json
+
+    from cli_in_process import run
+
+    scene = str(ROOT / "scenes" / "spot_box_sphere.xml")
+    out = tmp_path / "r.json"
+    code, _, err = run(["compare", scene, "--method", "shadow-volume", "--width", "48", "--height", "36",
+                        "--no-cache", "--json", str(out)])
+    assert code == 0, err
+    record = json.loads(out.read_text())
+    assert record["config"]["method"] == "shadow-volume" and record["cost"]["silhouette_edges"] > 0
+    bad = tmp_path / "bad.json"
+    code, _, err = run(["compare", scene, "--method", "shadow-volume", "--filter", "pcf", "--width", "48",
+                        "--height", "36", "--json", str(bad)])
+    assert code == 2 and not bad.exists() and len(err.strip().splitlines()) == 1
+    assert "--filter pcf: --method shadow-volume draws its own hard shadows" in err
