@@ -605,7 +605,7 @@ class _Reader:
             self.fail(f"{tag}: offset, rotation and scale must be finite numbers")
         c, s_ = math.cos(rotation), math.sin(rotation)
         t = np.array([[1, 0, offset[0]], [0, 1, offset[1]], [0, 0, 1.0]])
-        r = np.array([[c, s_, 0], [-s_, c, 0], [0, 0, 1.0]])
+        r = np.array([[c, -s_, 0], [s_, c, 0], [0, 0, 1.0]])  # the extension's column-major GLSL mat3, as rows
         return t @ r @ np.diag([scale[0], scale[1], 1.0]), ext.get("texCoord", texcoord)
 
     _WRAPS = {10497: "repeat", 33071: "clamp", 33648: "mirror"}

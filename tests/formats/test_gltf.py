@@ -453,3 +453,25 @@ def test_search_path_and_defines(bundled, tmp_path):
     assert f"{scene}: -D spp: the scene does not use $spp" in err
     record = json.loads(out.read_text())
     assert record["scene_search_path"] == [str(tmp_path / "data")] and record["scene_defines"] == {"spp": "4"}
+
+
+def test_texture_transform_is_the_extensions_matrix(tmp_path):
+    """KHR_texture_transform: uv' = T(offset) R(rotation) S(scale) uv with the extension's
+    GLSL rotation mat3(cos, sin, 0, -sin, cos, 0, 0, 0, 1) (column-major): a quarter turn
+    takes uv (1, 0) to (0, 1); then scale (2, 3) and offset (0.5, 0.25) by hand."""
+    gltf, data = gltf_scenes.mask_fence()
+    doc = json.loads(gltf.to_json())
+    import base64
+
+    doc["buffers"] = [{"byteLength": len(data), "uri": "data:application/octet-stream;base64,"
+                       + base64.b64encode(data).decode()}]
+    doc["extensionsUsed"].append("KHR_texture_transform")
+    info = doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]
+    info["extensions"] = {"KHR_texture_transform": {"offset": [0.5, 0.25], "rotation": math.pi / 2,
+                                                    "scale": [2.0, 3.0]}}
+    cutout = load_scene(write_json(tmp_path, doc, "t.gltf")).meshes[1].cutout
+    m = cutout.to_uv
+    uv = np.array([1.0, 0.0, 1.0])
+    # S: (2, 0); R (quarter turn): (0, 2); T: (0.5, 2.25)
+    np.testing.assert_allclose(m @ uv, [0.5, 2.25, 1.0], atol=1e-12)
+    np.testing.assert_allclose(m @ np.array([0.0, 1.0, 1.0]), [0.5 - 3.0, 0.25, 1.0], atol=1e-12)
