@@ -32,7 +32,8 @@ def test_defaults_and_canonical_values():
 @pytest.mark.parametrize("values, message", [
     ({"resolution": 8}, "--resolution 8: must be an integer in [16, 16384]"),
     ({"resolution": 1.5}, "--resolution 1.5: must be an integer in [16, 16384]"),
-    ({"method": "cascaded"}, "--method cascaded: unknown method (choose from uniform, lispsm, pssm, lispsm-pssm)"),
+    ({"method": "cascaded"}, "--method cascaded: unknown method (choose from "  # the registered methods, in order
+     + ", ".join(ShadowConfig.schema["method"].choices) + ")"),
     ({"lispsm_n": math.inf}, "--lispsm-n inf: must be a finite number > 0 and <= 1e+09"),
     ({"lispsm_n": 0.0}, "--lispsm-n 0.0: must be a number > 0 and <= 1e+09"),
     ({"bias_constant": math.nan}, "--bias-constant nan: must be a finite number in [-1e+09, 1e+09]"),
