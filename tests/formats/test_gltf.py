@@ -258,6 +258,11 @@ def _mutations():
         "version 1": (set_(["asset", "version"], "1.0"), "asset.version '1.0'"),
         "object for a number": (set_(["accessors", 1, "count"], {"a": 1}), "accessors[1].count"),
         "mirrored camera": (set_(["nodes", 1, "scale"], [-1, 1, 1]), "nodes[1]: a camera node needs a rotation"),
+        "skin": (set_(["nodes", 0, "skin"], 0), "nodes[0].skin: skinned meshes are not supported"),
+        "morph targets": (lambda d: (d["meshes"][0]["primitives"][0].update(targets=[{"POSITION": 1}]),
+                                     d["meshes"][0].update(weights=[0.5])),
+                          "meshes[0].primitives[0].targets: morph targets with non-zero weights are not supported"),
+        "gpu instancing": (set_(["extensionsRequired"], ["EXT_mesh_gpu_instancing"]), "EXT_mesh_gpu_instancing"),
         "nan translation": (set_(["nodes", 0, "translation"], [0, float("nan"), 0]),
                             "nodes[0].translation is not 3 finite numbers"),
         "far camera": (set_(["nodes", 1, "translation"], [1e10, 0, 0]),  # the loader's MAX_COORDINATE, as for XML
@@ -475,3 +480,21 @@ def test_texture_transform_is_the_extensions_matrix(tmp_path):
     # S: (2, 0); R (quarter turn): (0, 2); T: (0.5, 2.25)
     np.testing.assert_allclose(m @ uv, [0.5, 2.25, 1.0], atol=1e-12)
     np.testing.assert_allclose(m @ np.array([0.0, 1.0, 1.0]), [0.5 - 3.0, 0.25, 1.0], atol=1e-12)
+
+
+def test_mask_image_from_a_file_is_the_same_cutout(tmp_path):
+    """The fence's PNG as a file beside the .gltf (uri) gives the cut-out its bufferView gave."""
+    gltf, data = gltf_scenes.mask_fence()
+    doc = json.loads(gltf.to_json())
+    import base64
+
+    doc["buffers"] = [{"byteLength": len(data), "uri": "data:application/octet-stream;base64,"
+                       + base64.b64encode(data).decode()}]
+    view = doc["bufferViews"][doc["images"][0]["bufferView"]]
+    (tmp_path / "bars.png").write_bytes(data[view["byteOffset"]:view["byteOffset"] + view["byteLength"]])
+    inline = load_scene(write_json(tmp_path, doc, "a.gltf")).meshes[1].cutout
+    doc["images"][0] = {"uri": "bars.png"}
+    scene, report = load_scene_with_report(write_json(tmp_path, doc, "b.gltf"))
+    np.testing.assert_array_equal(scene.meshes[1].cutout.opacity, inline.opacity)
+    np.testing.assert_array_equal(inline.opacity, [[1, 0, 1, 0, 1, 0, 1, 0]])
+    assert str(tmp_path / "bars.png") in report.files
