@@ -20,7 +20,7 @@ def is_number(v) -> bool:
 # that a wrong type is named by its field): "int", "num", "str", "bool", "obj", "ints", "nums".
 _SCHEMA = {
     "accessors": {"bufferView": "int", "byteOffset": "int", "componentType": "int", "normalized": "bool",
-                  "count": "int", "type": "str", "sparse": "obj"},
+                  "count": "int", "type": "str", "sparse": "obj", "min": "nums", "max": "nums"},
     "bufferViews": {"buffer": "int", "byteOffset": "int", "byteLength": "int", "byteStride": "int"},
     "buffers": {"uri": "str", "byteLength": "int"},
     "nodes": {"mesh": "int", "skin": "int", "camera": "int", "children": "ints", "matrix": "nums",
@@ -29,7 +29,9 @@ _SCHEMA = {
     "meshes": {"primitives": "objs", "weights": "nums", "name": "str"},
     "cameras": {"type": "str", "perspective": "obj", "orthographic": "obj", "name": "str"},
     "scenes": {"nodes": "ints"},
-    "materials": {"alphaMode": "str", "alphaCutoff": "num", "pbrMetallicRoughness": "obj", "doubleSided": "bool"},
+    "materials": {"alphaMode": "str", "alphaCutoff": "num", "pbrMetallicRoughness": "obj", "doubleSided": "bool",
+                  "emissiveFactor": "nums", "normalTexture": "obj", "occlusionTexture": "obj", "emissiveTexture": "obj",
+                  "name": "str"},
     "textures": {"sampler": "int", "source": "int"},
     "images": {"uri": "str", "bufferView": "int", "mimeType": "str"},
     "samplers": {"wrapS": "int", "wrapT": "int", "magFilter": "int", "minFilter": "int"},
@@ -40,6 +42,12 @@ _NESTED = {
     ("meshes", "primitives"): {"attributes": "obj", "indices": "int", "mode": "int", "material": "int",
                                "targets": "objs", "extensions": "obj"},
     ("accessors", "sparse"): {"count": "int", "indices": "obj", "values": "obj"},
+    ("materials", "pbrMetallicRoughness"): {"baseColorFactor": "nums", "metallicFactor": "num",
+                                            "roughnessFactor": "num", "baseColorTexture": "obj",
+                                            "metallicRoughnessTexture": "obj"},
+    ("materials", "normalTexture"): {"index": "int", "texCoord": "int", "scale": "num"},
+    ("materials", "occlusionTexture"): {"index": "int", "texCoord": "int", "strength": "num"},
+    ("materials", "emissiveTexture"): {"index": "int", "texCoord": "int"},
 }
 _KIND_NAMES = {"int": "an integer", "num": "a number", "str": "a string", "bool": "true or false",
                "obj": "an object", "ints": "a list of integers", "nums": "a list of numbers",
@@ -76,6 +84,11 @@ def schema_problem(raw: dict) -> str | None:
     for key, kind in top.items():
         if key in raw and not _kind_ok(raw[key], kind):
             return f"{key} is not {_KIND_NAMES[kind]}"
+    if isinstance(raw.get("asset"), dict):
+        problem = _fields_problem(raw["asset"], {"version": "str", "generator": "str", "copyright": "str",
+                                                 "minVersion": "str"}, "asset")
+        if problem:
+            return problem
     for section, schema in _SCHEMA.items():
         items = raw.get(section)
         if items is None:
@@ -95,6 +108,13 @@ def schema_problem(raw: dict) -> str | None:
                 for k, sub in enumerate(obj[key] if isinstance(obj[key], list) else [obj[key]]):
                     sub_where = f"{where}.{key}" + (f"[{k}]" if isinstance(obj[key], list) else "")
                     problem = _fields_problem(sub, nested, sub_where)
+                    if problem:
+                        return problem
+            pbr = obj.get("pbrMetallicRoughness") if section == "materials" else None
+            for part in ("baseColorTexture", "metallicRoughnessTexture"):
+                if isinstance(pbr, dict) and isinstance(pbr.get(part), dict):
+                    problem = _fields_problem(pbr[part], {"index": "int", "texCoord": "int", "extensions": "obj"},
+                                              f"{where}.pbrMetallicRoughness.{part}")
                     if problem:
                         return problem
             sparse = obj.get("sparse") if section == "accessors" else None

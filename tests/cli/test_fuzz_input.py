@@ -277,12 +277,27 @@ def _glb_of(doc: dict) -> bytes:
     return gltf_scenes.glb_bytes(doc, blob)
 
 
+def _fence_doc() -> dict:
+    """The alpha-mask fence (materials, a texture, a sampler, a PNG in a bufferView) as JSON
+    with its buffer as a data URI."""
+    import base64
+
+    import gltf_scenes
+
+    gltf, blob = gltf_scenes.mask_fence()
+    doc = json.loads(gltf.to_json())
+    doc["buffers"] = [{"byteLength": len(blob), "uri": "data:application/octet-stream;base64,"
+                       + base64.b64encode(blob).decode()}]
+    return doc
+
+
 def test_base_gltf_succeeds(workdir, capfd):
     import gltf_scenes
 
     (workdir / "base.gltf").write_text(json.dumps(gltf_scenes.minimal()))
     (workdir / "base.glb").write_bytes(_glb_of(gltf_scenes.minimal()))
-    for name in ("base.gltf", "base.glb"):
+    (workdir / "fence.gltf").write_text(json.dumps(_fence_doc()))
+    for name in ("base.gltf", "base.glb", "fence.gltf"):
         code = run_in_process(["compare", str(workdir / name), *TINY, "--no-cache", "--reference", str(workdir / "ref"),
                                "--json", str(workdir / "base.json")])
         err = capfd.readouterr().err
@@ -291,12 +306,12 @@ def test_base_gltf_succeeds(workdir, capfd):
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(data=st.data(), container=st.sampled_from(["gltf", "glb", "glb-bytes"]),
-       command=st.sampled_from(["compare", "compare", "truth"]))
-def test_mutated_gltf_never_crashes(workdir, capfd, data, container, command):
+       command=st.sampled_from(["compare", "compare", "truth"]), base=st.sampled_from(["minimal", "fence"]))
+def test_mutated_gltf_never_crashes(workdir, capfd, data, container, command, base):
     import gltf_scenes
 
     choose = HypothesisChoices(data)
-    doc = gltf_scenes.minimal()
+    doc = gltf_scenes.minimal() if base == "minimal" else _fence_doc()
     if container != "glb-bytes":
         doc = mutate_gltf(choose, doc)
     scene = workdir / ("mutated.gltf" if container == "gltf" else "mutated.glb")
