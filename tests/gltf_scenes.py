@@ -218,7 +218,8 @@ def equivalent_xml(width: int = 640, height: int = 480) -> str:
 
 def minimal(*, positions=None, indices=None) -> dict:
     """The smallest useful glTF as JSON (a dict): a 4 x 4 ground quad and a triangle over it,
-    one perspective camera at (0, 2, 6) looking down -z, one point light; the buffer is a
+    one perspective camera at (0.1, 2, 6) looking down -z (off the quad's axis of symmetry, so
+    that no pixel centre lies exactly on the quad's side edges), one point light; the buffer is a
     data URI. Tests mutate it field by field."""
     pos = np.asarray(positions if positions is not None else
                      [[-2, 0, -2], [2, 0, -2], [2, 0, 2], [-2, 0, 2], [-0.5, 1, 0], [0.5, 1, 0], [0, 1, 0.8]],
@@ -234,7 +235,7 @@ def minimal(*, positions=None, indices=None) -> dict:
         "scene": 0,
         "scenes": [{"nodes": [0, 1, 2]}],
         "nodes": [{"name": "thing", "mesh": 0},
-                  {"name": "cam", "camera": 0, "translation": [0, 2, 6]},
+                  {"name": "cam", "camera": 0, "translation": [0.1, 2, 6]},
                   {"name": "lamp", "translation": [0, 4, 0], "extensions": {"KHR_lights_punctual": {"light": 0}}}],
         "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "aspectRatio": 4 / 3, "znear": 0.1}}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 1}, "indices": 0}]}],

@@ -129,6 +129,8 @@ def load_scene_for_command(path, params=None):
         warn(f"{scene.path}: dropped {report.total_dropped} zero-area triangles")
     for name in report.unused_defines:
         warn(f"{scene.path}: -D {name}: the scene does not use ${name}")
+    for note in report.notes:
+        warn(note)
     return scene
 
 

@@ -84,6 +84,7 @@ class GltfContent:
 
     shapes: list = field(default_factory=list)
     surfaces: list = field(default_factory=list)  # per shape: (uvs (V, 2) or None, Cutout or None)
+    notes: list = field(default_factory=list)  # what was chosen for the file, one line each (LoadReport.notes)
     views: list = field(default_factory=list)
     lights: list = field(default_factory=list)
     files: list = field(default_factory=list)
@@ -739,7 +740,11 @@ class _Reader:
         for k, view in enumerate(self.content.views):
             if math.isinf(view.far):
                 reach = float(np.linalg.norm(corners - view.eye, axis=1).max())
-                self.content.views[k] = replace(view, far=max(INFINITE_FAR_MARGIN * reach, 2.0 * view.near))
+                far = max(INFINITE_FAR_MARGIN * reach, 2.0 * view.near)
+                self.content.views[k] = replace(view, far=far)
+                self.content.notes.append(
+                    f"{self.label}: sensor {k} ('{view.name}') has no zfar (an infinite projection): far plane "
+                    f"at {far:.6g}, {INFINITE_FAR_MARGIN} x the distance to the farthest corner of the scene's bounds")
 
     # -- lights
 

@@ -109,12 +109,15 @@ class LoadReport:
     files: every file that went into the content hash (the XML, its includes and
     each referenced file), as absolute paths. seconds: wall time of the load.
     unused_defines: the -D names no parsed file mentions as $name (not in the hash).
+    notes: what the loader chose that the file did not say, one line each (a glTF camera's
+    far plane when it has no zfar), for the command to print as warnings.
     """
 
     dropped_degenerate: tuple[int, ...]
     files: tuple[str, ...]
     seconds: float
     unused_defines: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
 
     @property
     def total_dropped(self) -> int:
@@ -1241,7 +1244,7 @@ def _load_gltf(path, name: str | None, params: SceneParams = NO_PARAMS) -> tuple
     scene = Scene(path=label, meshes=tuple(meshes), views=tuple(views), lights=tuple(lights), origin=origin,
                   content_hash=hash_with_cutouts(content.content_hash, meshes), params=params)
     return scene, LoadReport(tuple(dropped), tuple(content.files), time.perf_counter() - t0,
-                             unused_defines=tuple(k for k, _ in params.defines))
+                             unused_defines=tuple(k for k, _ in params.defines), notes=tuple(content.notes))
 
 
 def _shift_view(view: View, origin: np.ndarray) -> View:

@@ -53,13 +53,13 @@ def test_bundled_scenes_are_what_the_script_writes(bundled):
 
 
 def test_identity_camera_rays_by_hand(tmp_path):
-    """A camera node at (0, 2, 6) without rotation looks down world -z with +y up and +x to
+    """A camera node at (0.1, 2, 6) without rotation looks down world -z with +y up and +x to
     the right of the image (glTF). Pixel (row 0, column 0) of a 4 x 3 film is the top-left
     one, at film fraction (1/8, 1/6): its ray goes (-0.75 tx, +2/3 ty, -1) in world axes,
     tx = tan(yfov / 2) * aspect, ty = tan(yfov / 2)."""
     scene = load_scene(write_json(tmp_path, gltf_scenes.minimal()))
     view = scene.views[0]
-    expect = np.array([[-1.0, 0, 0, 0], [0, 1, 0, 2], [0, 0, -1, 6], [0, 0, 0, 1]])
+    expect = np.array([[-1.0, 0, 0, 0.1], [0, 1, 0, 2], [0, 0, -1, 6], [0, 0, 0, 1]])
     expect[:3, 3] -= scene.origin
     np.testing.assert_allclose(view.to_world, expect, atol=1e-12)
     assert (view.width, view.height) == (DEFAULT_FILM_WIDTH, round(DEFAULT_FILM_WIDTH * 3 / 4))
@@ -71,11 +71,15 @@ def test_identity_camera_rays_by_hand(tmp_path):
     np.testing.assert_allclose(dirs[0, 0], d / np.linalg.norm(d), atol=1e-12)
     np.testing.assert_allclose(dirs[2, 3], np.array([0.75 * tx, -2 / 3 * ty, -1.0])
                                / np.linalg.norm([0.75 * tx, 2 / 3 * ty, 1.0]), atol=1e-12)
-    np.testing.assert_allclose(origins[0, 0] + scene.origin, [0, 2, 6], atol=1e-12)
+    np.testing.assert_allclose(origins[0, 0] + scene.origin, [0.1, 2, 6], atol=1e-12)
     # znear clips along the view axis: the corner ray starts where its z has travelled 0.1
     assert tmin[0, 0] == pytest.approx(0.1 * np.linalg.norm(d), rel=1e-12)
-    # zfar absent: the far plane just beyond the farthest corner of the bounds, (+-2, 0, -2) from (0, 2, 6)
-    assert view.far == pytest.approx(INFINITE_FAR_MARGIN * math.sqrt(4 + 4 + 64), rel=1e-9)
+    # zfar absent: the far plane just beyond the farthest corner of the bounds, (-2, 0, -2) from (0.1, 2, 6)
+    assert view.far == pytest.approx(INFINITE_FAR_MARGIN * math.sqrt(2.1**2 + 2**2 + 8**2), rel=1e-9)
+    _, report = load_scene_with_report(write_json(tmp_path, gltf_scenes.minimal()))
+    assert report.notes == (f"{tmp_path / 'scene.gltf'}: sensor 0 ('cam') has no zfar (an infinite projection): "
+                            f"far plane at {view.far:.6g}, 1.5 x the distance to the farthest corner of the "
+                            "scene's bounds",)
 
 
 def test_look_at_camera_is_opengl_look_at(bundled):
