@@ -20,6 +20,9 @@ from shadowcheck.model.buffers import LIT, SHADOWED, GBuffer, LightTruth, Shadow
 from shadowcheck.model.scene import View
 from shadowcheck.shadowmaps.cascades import blend_bands, cascade_of
 
+#: The record metrics `map_use_metrics` adds beside `metrics.shadow.shadow_metrics`.
+MAP_USE_METRICS = ("texel_utilisation", "texel_utilisation_max", "seam_pixels", "seam_misclassified_fraction")
+
 #: Width of the seam bands of a run without cascade blending, as a fraction of each
 #: cascade's depth range before its far split.
 SEAM_BAND = 0.1

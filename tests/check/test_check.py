@@ -296,7 +296,9 @@ def test_metric_names_match_the_metric_functions():
                           map_index=np.zeros((h, w), np.int16), bias=z, depth_per_world=z, bias_world=z, texel_world=z)
     light = Light(index=0, name="sun", kind="directional", direction=np.array([0.0, -1.0, 0.0]))
     metrics, _ = shadow_metrics(gb, LightTruth(state=state, occluder_distance=z + np.inf), raster, light)
-    assert set(metrics) == set(names.names("shadow", dotted=False))
+    from shadowcheck.metrics.map_use import MAP_USE_METRICS  # the record adds them beside (pipeline.shadow)
+
+    assert set(metrics) | set(MAP_USE_METRICS) == set(names.names("shadow", dotted=False))
 
     from shadowcheck.metrics.ao import ao_metrics
 

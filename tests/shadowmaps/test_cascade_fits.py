@@ -160,6 +160,24 @@ def test_texel_utilisation_counts_distinct_texels_per_map():
     assert texel_utilisation(r, 3, 4) == [2 / 16, 2 / 16, 0.0]
 
 
+def test_map_use_metrics_are_the_declared_keys_and_null_without_a_map():
+    from shadowcheck.metrics.map_use import MAP_USE_METRICS, map_use_metrics
+    from shadowcheck.model.buffers import LightTruth
+
+    h, w = 2, 2
+    nan = np.full((h, w), np.nan, np.float32)
+    gb = GBuffer(nan, np.zeros((h, w, 3), np.float32), np.zeros((h, w, 3), np.float32), np.zeros((h, w), np.int32))
+    state = np.full((h, w), LIT, np.uint8)
+    # a technique that draws no map: map_index -1 everywhere (shadow volumes)
+    r = ShadowRaster(gb, nan + 1, state, nan, nan, np.zeros((h, w), np.int32), np.zeros((h, w, 2), np.float32),
+                     np.full((h, w), -1, np.int16), nan, nan, nan, nan)
+    ms = map_set(SUN, long_view(), SCENE_BOUNDS, ShadowConfig(method="uniform"))
+    metrics, per_map = map_use_metrics(long_view(), ms, gb, LightTruth(state, nan), r, np.ones((h, w), bool), 16)
+    assert tuple(metrics) == MAP_USE_METRICS and per_map == []
+    assert metrics["texel_utilisation"] is None and metrics["seam_pixels"] == 0
+    assert metrics["seam_misclassified_fraction"] is None
+
+
 def test_seam_band_is_the_blend_band_or_a_tenth_of_each_cascade():
     view = long_view(64, 48)
     ms = map_set(SUN, view, SCENE_BOUNDS, ShadowConfig(method="pssm", cascades=2))
