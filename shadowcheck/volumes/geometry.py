@@ -160,8 +160,14 @@ def winding_number(edges: MeshEdges, point: np.ndarray) -> float:
 
 
 def inside(edges: MeshEdges, point) -> bool:
-    """Whether `point` (or None: a point at infinity) lies inside a closed mesh."""
-    return point is not None and abs(winding_number(edges, point)) > 0.5
+    """Whether `point` (or None: a point at infinity) lies inside a closed mesh (outside its
+    bounding box: no winding number needed)."""
+    if point is None:
+        return False
+    p = np.asarray(point, np.float64)
+    if np.any(p < edges.vertices.min(axis=0)) or np.any(p > edges.vertices.max(axis=0)):
+        return False
+    return abs(winding_number(edges, p)) > 0.5
 
 
 @dataclass(frozen=True, eq=False)
@@ -194,10 +200,15 @@ def _unit_rows(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _faces(corners: np.ndarray, normal: np.ndarray, point: np.ndarray, reach: np.ndarray,
            contribution: np.ndarray) -> np.ndarray:
-    """(3 K, CORNER_FLOATS) rows: corners (K, 3, 4) with each face's plane data repeated per corner."""
+    """(3 K, CORNER_FLOATS) float32 rows: corners (K, 3, 4) with each face's plane data
+    repeated per corner (written into one array: no float64 copies of the whole set)."""
     k = len(corners)
-    face = np.concatenate([normal, point, reach[:, None], contribution[:, None]], axis=1)  # (K, 8)
-    rows = np.concatenate([corners, np.repeat(face[:, None, :], 3, axis=1)], axis=2)
+    rows = np.empty((k, 3, CORNER_FLOATS), np.float32)
+    rows[:, :, :4] = corners
+    rows[:, :, 4:7] = normal[:, None, :]
+    rows[:, :, 7:10] = point[:, None, :]
+    rows[:, :, 10] = reach[:, None]
+    rows[:, :, 11] = contribution[:, None]
     return rows.reshape(3 * k, CORNER_FLOATS)
 
 
@@ -275,7 +286,7 @@ def light_volumes(meshes: list[MeshEdges], light: Light, eye: np.ndarray) -> Vol
         for q in quads:
             chunks.append(_faces(q, n_side, p0, reach, contribution))
             extruded += len(q)
-    vertices = np.concatenate(chunks).astype(np.float32) if chunks else np.zeros((0, CORNER_FLOATS), np.float32)
+    vertices = np.concatenate(chunks) if chunks else np.zeros((0, CORNER_FLOATS), np.float32)
     return VolumeFaces(vertices, silhouettes, extruded, caps, tuple(per_triangle))
 
 

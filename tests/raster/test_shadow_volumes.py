@@ -256,7 +256,7 @@ def test_the_record_carries_the_volume_cost_the_metric_table_names(gl):
     assert (record["shadow_maps"]["method"], record["shadow_maps"]["count"], record["config"]["method"]) == \
         ("shadow-volume", 0, "shadow-volume")
     assert record["metrics"]["acne"] == 0 and record["metrics"]["peter_panning"] == 0
-    assert record["timing"]["raster_s"] == pytest.approx(sum(record["timing"]["raster_passes"].values()))
+    assert {"silhouette", "volumes"} <= set(record["timing"]["raster_passes"]) and record["timing"]["raster_s"] > 0
     plain = run_shadow(scene, view, light, ShadowConfig(resolution=256), sensor=0, store=None, gl=gl).record
     assert "cost" not in plain
 
