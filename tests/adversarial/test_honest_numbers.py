@@ -460,7 +460,9 @@ def test_point_light_run_is_recorded_as_the_maps_it_drew(tmp_path):
     record = json.loads(out.read_text())
     assert record["light_type"] == "point"
     assert record["config"]["method"] == "uniform"
-    assert record["shadow_maps"] == {"method": "cube", "count": 6}
+    maps = dict(record["shadow_maps"])
+    assert len(maps.pop("texel_utilisation")) == 6  # issue 19: one utilisation per face, beside the error
+    assert maps == {"method": "cube", "count": 6}
     assert "uniform (cube maps)" in stdout
 
 
