@@ -161,13 +161,15 @@ def _kernel(ts, kind, consts, P, N, S, m: int):
 
 def light(ts, gb: GBuffer, light: Light) -> LightTruth:
     """`TruthScene.light` in Dr.Jit kernels (point, spot and directional lights)."""
+    if gb.position.dtype != np.float32 or gb.normal.dtype != np.float32:  # the kernel reads float32 (as GBuffer says)
+        return ts._light_numpy(gb, light)
     mi = ts.mitsuba
     kind = light_kind(light)
     shape = gb.shape
     state = np.full(shape, BACKGROUND, np.uint8)
     occ = np.full(shape, np.inf, np.float32)
     state_flat, occ_flat = state.reshape(-1), occ.reshape(-1)
-    pos, nrm = (np.ascontiguousarray(x, np.float32).reshape(-1) for x in (gb.position, gb.normal))
+    pos, nrm = (np.ascontiguousarray(x).reshape(-1) for x in (gb.position, gb.normal))
     sid = np.ascontiguousarray(gb.shape_id, np.int32).reshape(-1)
     consts = mi.Float64(np.asarray(_light_constants(ts, light, kind), np.float64))
     for a in range(0, len(sid), CHUNK_PIXELS):  # contiguous pixel ranges: plain copies in and out

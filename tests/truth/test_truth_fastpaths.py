@@ -151,3 +151,19 @@ def test_fast_passes_are_the_numpy_references_on_every_bundled_scene(name, monke
                 np.testing.assert_array_equal(got.state, lt.state)
                 np.testing.assert_array_equal(got.occluder_distance, lt.occluder_distance)
         assert ref.covered.any()
+
+
+def test_light_fast_path_takes_float64_gbuffers_to_the_reference():
+    """A G-buffer in float64 (not what GBuffer promises, but a caller may build one) is
+    answered by the numpy reference on its float64 values, not rounded to float32."""
+    from shadowcheck.model.buffers import GBuffer
+
+    scene = load_scene(str(SCENES / "spot_box_sphere.xml"))
+    with TruthScene(scene) as ts:
+        gb = ts.gbuffer(scene.view(0).resized(48, 36))
+        nudged = gb.position.astype(np.float64) * (1.0 + 1e-9)  # values no float32 holds
+        g64 = GBuffer(depth=gb.depth, position=nudged, normal=gb.normal.astype(np.float64), shape_id=gb.shape_id)
+        got, ref = ts.light(g64, scene.light(0)), ts._light_numpy(g64, scene.light(0))
+        np.testing.assert_array_equal(got.state, ref.state)
+        np.testing.assert_array_equal(got.occluder_distance, ref.occluder_distance)
+        assert (got.state == 4).any()  # shadowed pixels exist: the comparison is not trivial
