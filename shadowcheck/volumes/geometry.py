@@ -301,11 +301,13 @@ def clip_to_view(vertices: np.ndarray, view_proj: np.ndarray, *, margin: float) 
     an edge is cut where it crosses a plane from its inside corner, the same point
     whichever face it belongs to, so shared edges stay shared and GL draws every corner
     inside its clip volume (margin: a pixel or more beyond the film, so no pixel centre
-    lies near a cut). What remains is the rasterizer's own fixed-point rounding of the
-    corners (1/256 pixel on llvmpipe): a pixel centre that close to a face edge that is
-    a fold of the volume's surface as the eye sees it (an entry and an exit face meet
-    there) can be counted 2 off; a count below 0 is reported (cost.negative_count_pixels),
-    one above the truth is not distinguishable from a second volume."""
+    lies near a cut). The rasterizer still rounds the corners (1/256 pixel on llvmpipe):
+    far away, a silhouette's corners project closer than that, and a sliver between them
+    can turn over. So every triangle is wound to be front-facing exactly where its
+    contribution is negative, and the counting pass takes the sign from gl_FrontFacing
+    (as a stencil's two-sided ops do): a sliver that turns over flips its sign with its
+    coverage and the counts stay consistent (before, hard/extreme_depth at 96x72 had one
+    pixel counted -2 behind the ground, from the 4 km ball's volume)."""
     rows = np.asarray(vertices, np.float64).reshape(-1, 3, CORNER_FLOATS)
     if len(rows) == 0:
         return np.zeros((0, CORNER_FLOATS), np.float32)
@@ -313,7 +315,7 @@ def clip_to_view(vertices: np.ndarray, view_proj: np.ndarray, *, margin: float) 
     k = 1.0 + margin
     planes = np.array([[-1, 0, 0, k], [1, 0, 0, k], [0, -1, 0, k], [0, 1, 0, k]], np.float64)  # p . (x, y, z, w) >= 0
     d = clip @ planes.T  # (K, 3, 4)
-    inside = np.all(d >= 0, axis=(1, 2))
+    inside = np.all(d >= 0, axis=(1, 2)) & np.all(clip[:, :, 3] > 0, axis=1)
     outside = np.any(np.all(d < 0, axis=1), axis=1)
     todo = np.nonzero(~inside & ~outside)[0]
     keep = [np.concatenate([clip[inside], rows[inside, :, 4:]], axis=2)]
@@ -323,7 +325,7 @@ def clip_to_view(vertices: np.ndarray, view_proj: np.ndarray, *, margin: float) 
         for plane in planes:
             m = poly.shape[1]
             dist = poly @ plane
-            nxt = (np.arange(m)[None, :] + 1) % count[:, None]  # the next corner of each polygon
+            nxt = (np.arange(m)[None, :] + 1) % np.maximum(count, 1)[:, None]  # the next corner of each polygon
             valid = np.arange(m)[None, :] < count[:, None]
             a, da = poly, dist
             b = np.take_along_axis(poly, nxt[:, :, None], axis=1)
@@ -350,4 +352,14 @@ def clip_to_view(vertices: np.ndarray, view_proj: np.ndarray, *, margin: float) 
             tri = np.stack([poly[ok, 0], poly[ok, j], poly[ok, j + 1]], axis=1)
             fans.append(np.concatenate([tri, rows[todo[ok], :, 4:]], axis=2))
         keep += fans
-    return np.concatenate(keep).reshape(-1, CORNER_FLOATS).astype(np.float32)
+    out = np.concatenate(keep)  # (K', 3, CORNER_FLOATS) float64, corners in clip space
+    # Wind each triangle so that GL sees it front-facing (counter-clockwise) exactly when the eye
+    # sees the face's outside (contribution < 0): the counting pass takes the sign from
+    # gl_FrontFacing, i.e. from the corners as the rasterizer rounded them, so that a sliver
+    # whose corners round across each other flips with them and the counts stay consistent.
+    ndc = out[:, :, :2] / out[:, :, 3:4]
+    u, v = ndc[:, 1] - ndc[:, 0], ndc[:, 2] - ndc[:, 0]
+    area = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    flip = (area > 0) != (out[:, 0, 11] < 0)
+    out[flip] = out[flip][:, [0, 2, 1]]
+    return out.reshape(-1, CORNER_FLOATS).astype(np.float32)

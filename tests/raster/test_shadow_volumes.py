@@ -280,3 +280,30 @@ def test_compare_takes_the_method_and_refuses_a_filter_beside_it(tmp_path):
                         "--height", "36", "--json", str(bad)])
     assert code == 2 and not bad.exists() and len(err.strip().splitlines()) == 1
     assert "--filter pcf: --method shadow-volume draws its own hard shadows" in err
+
+
+def test_clipping_to_the_view_keeps_shared_edges_shared_and_winds_by_contribution():
+    """geometry.clip_to_view: two faces sharing an edge that leaves the view are cut at bitwise
+    the same point; every corner ends inside |x|, |y| <= (1 + margin) w; a triangle is
+    counter-clockwise on screen exactly where its contribution is negative."""
+    from shadowcheck.volumes.geometry import CORNER_FLOATS, clip_to_view
+
+    shared = [[0.0, 0.0, -1.0, 1.0], [5.0, 0.5, -1.0, 1.0]]  # a corner in the view, one far right of it
+    faces = np.zeros((2, 3, CORNER_FLOATS))
+    faces[0, :, :4] = [shared[0], shared[1], [0.2, 0.8, -1.0, 1.0]]
+    faces[1, :, :4] = [shared[1], shared[0], [0.3, -0.7, -1.0, 1.0]]
+    faces[0, :, 11], faces[1, :, 11] = -1.0, 1.0
+    out = clip_to_view(faces.reshape(-1, CORNER_FLOATS), np.eye(4), margin=0.01).astype(np.float64).reshape(-1, 3, 12)
+    c = out[:, :, :4]
+    assert np.all(np.abs(c[:, :, :2]) <= 1.01 * c[:, :, 3:4] + 1e-6)
+    on_edge = [tuple(p) for p in c.reshape(-1, 4) if abs(p[0] - 1.01) < 1e-6]  # cut points at x = 1.01 w
+    cut_of = {}
+    for tri in out:
+        for p in tri[:, :4]:
+            if abs(p[0] - 1.01) < 1e-6 and abs(p[1] - 0.101) < 1e-3:  # the shared edge's cut (y = 0.1 x)
+                cut_of.setdefault(tri[0, 11], set()).add(tuple(p))
+    assert on_edge and set(cut_of) == {-1.0, 1.0} and cut_of[-1.0] == cut_of[1.0]
+    ndc = c[:, :, :2] / c[:, :, 3:4]
+    u, v = ndc[:, 1] - ndc[:, 0], ndc[:, 2] - ndc[:, 0]
+    area = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    assert np.all((area > 0) == (out[:, 0, 11] < 0))

@@ -28,5 +28,9 @@ void main() {
             counted = (-sign(v_face.y) * s >= -tol) ? 1.0 : 0.0;  // the eye's side is opposite the contribution's sign
         }
     }
-    o_count = vec4(counted * v_face.y, 1.0, counted, 0.0);
+    // the sign from the rasterizer's own facing (volumes/geometry.py clip_to_view winds every
+    // triangle front-facing exactly where its contribution is negative): consistent under the
+    // rounding of the corners, which can flip a sliver
+    float signed_weight = gl_FrontFacing ? -abs(v_face.y) : abs(v_face.y);
+    o_count = vec4(counted * signed_weight, 1.0, counted, 0.0);
 }

@@ -15,6 +15,9 @@ Passes:
    additive blending (no stencil buffer: moderngl 5 has no stencil state, and a float sum
    of +-1 is exact far beyond any count): R the z-fail count, G every fragment drawn (the
    fill), B the fragments that changed the count (what a stencil would have updated).
+   The sign of a fragment comes from gl_FrontFacing, as a two-sided stencil's ops would
+   (the faces are wound front-facing exactly where they face the eye), so that the
+   rasterizer's rounding of the corners cannot make the counts inconsistent.
    Both faces in one pass (two-sided); GL_DEPTH_CLAMP so that no near or far plane clips a
    face (corners at infinity have w = 0; the float64 clipping has already cut every face to
    the view's side planes, which also keeps only w > 0).
