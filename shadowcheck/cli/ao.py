@@ -26,6 +26,9 @@ def _print_record(record: dict) -> None:
                f"(edges {f(m['rmse_edges'])}, interior {f(m['rmse_interior'])}; {m['evaluated_pixels']} px)")
     click.echo(f"  truth: {t['samples']} samples/px, mean stderr {f(t['mean_stderr'], '.2e')}, "
                + ("from the reference store" if tm["truth_cached"] else f"{tm['truth_s']:.2f} s"))
+    floor = t.get("noise_floor") or {}
+    if floor:
+        click.echo(f"  noise floor (two truth estimates): SSIM {f(floor.get('ssim'))}  RMSE {f(floor.get('rmse'))}")
     passes = ", ".join(f"{k} {v * 1e3:.2f} ms" for k, v in tm["raster_passes"].items())
     click.echo(f"  raster: {passes} (median of {tm['frames']} frames; {tm['timer']}, {tm['device']})")
 
