@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import click
 
+from shadowcheck.catalogue import require_applicable
 from shadowcheck.cli.common import warn
 from shadowcheck.console import _fmt, make_console
 from shadowcheck.metrics import names as metric_names
@@ -19,6 +20,8 @@ def compare_path(scene, view, light, config, path_file, *, sensor, reference_dir
     """Read the path (exit 2 on a bad file, before anything is traced), run it, print the
     summary, write --json (one object: `frames` and the path `metrics`) and --out."""
     path = read_path(path_file)
+    if light.kind != "area":
+        require_applicable(config.method, light, "--method")  # as the flag spells it, before anything is traced
     run = run_path(scene, view, light, config, path, sensor=sensor, store=ReferenceStore(reference_dir),
                    use_cache=not no_cache, keep_frames=out_dir is not None)
     for message in run.warnings:
