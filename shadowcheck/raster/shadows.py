@@ -20,19 +20,27 @@ class ShadowRenderer:
     def __init__(self, raster_scene):
         self.rs = raster_scene
         self.gl = raster_scene.gl
+        self._reduced = None  # (view, G-buffer, its pass seconds): the one SDSM's maps were fitted to
 
     def maps(self, view: View, light: Light, config) -> MapSet:
         """The maps of (view, light, config) and how receivers pick theirs. A method that
         fits to the receivers (SDSM) gets this scene's own G-buffer of the view (the depth
         pre-pass an engine reduces), whatever receivers the technique then shades."""
-        receivers = self.rs.gbuffer(view).position if needs_receivers(config) else None
+        receivers = None
+        if needs_receivers(config):
+            gb = self.rs.gbuffer(view)
+            self._reduced = (view, gb, self.rs.timings["gbuffer"])  # `receivers` reuses it: one pass, not two
+            receivers = gb.position
         return map_set(light, view, self.rs.scene.bounds(), config, receivers)
 
     def receivers(self, view: View, gbuffer: GBuffer | None, timings: dict) -> GBuffer:
         """The receivers of a pass: `gbuffer`, which must be (view.height, view.width),
         or by default the scene's own raster G-buffer (its pass time then goes into
         timings['gbuffer'])."""
-        if gbuffer is None:
+        reduced, self._reduced = self._reduced, None
+        if gbuffer is None and reduced is not None and reduced[0] is view:
+            gbuffer, timings["gbuffer"] = reduced[1], reduced[2]
+        elif gbuffer is None:
             gbuffer = self.rs.gbuffer(view)
             timings["gbuffer"] = self.rs.timings["gbuffer"]
         if gbuffer.shape != (view.height, view.width):
