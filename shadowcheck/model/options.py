@@ -274,7 +274,8 @@ VIEW_OPTIONS = OptionSet("view", (
 #: choices from the registries (shadowmaps.methods, raster.techniques) in
 #: shadowcheck.catalogue, which also appends the options techniques declare.
 SHADOW_CORE_OPTIONS = OptionSet("shadow-map", (
-    Option("method", str, "uniform", "Shadow-map parameterisation (a point light always uses a cube map)."),
+    Option("method", str, "uniform", "Shadow-map parameterisation (a point light always uses a cube map), or "
+           "shadow-volume (stencil shadow volumes: no map; docs/techniques.md)."),
     Option("resolution", int, 2048, "Texels per map side.", unit="texels", low=16, high=MAX_IMAGE_SIDE),
     Option("cascades", int, 4, "Cascades for pssm methods.", unit="maps", low=1, high=8),
     Option("split_lambda", float, 0.75, "Practical split scheme weight: 1 = logarithmic, 0 = uniform.", low=0.0, high=1.0),
