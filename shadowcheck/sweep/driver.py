@@ -105,10 +105,11 @@ def plan_sweep(sweep: Sweep, *, loader: str = DEFAULT_LOADER) -> Plan:
                                 continue
                             seen.add(rid)
                             # an area light is drawn as its hard proxy: the method must apply to the proxy's kind
+                            maps_kind = kind_name in ("shadow", "path")  # kinds that draw a method's maps
                             drawn = raster_light(scene, light, cfg.get("light_model", DEFAULT_LIGHT_MODEL)) \
-                                if kind_name == "shadow" else None
-                            if kind_name == "shadow" and (applicable_method(cfg["method"], drawn.kind) is None
-                                                          or technique_conflict(cfg["method"], cfg.get("filter", "hard"))):
+                                if maps_kind else None
+                            if maps_kind and (applicable_method(cfg["method"], drawn.kind) is None
+                                              or technique_conflict(cfg["method"], cfg.get("filter", "hard"))):
                                 conflict = technique_conflict(cfg["method"], cfg.get("filter", "hard"))
                                 pair = (f"{cfg['method']} (no filter {cfg.get('filter')}: it draws its own shadows)"
                                         if conflict else cfg["method"], light.kind)  # decided here, once: never a failed run

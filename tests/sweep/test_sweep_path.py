@@ -62,3 +62,23 @@ def test_a_path_sweep_names_a_bad_path_file(tmp_path):
     code, _, err = run_cli(["sweep", str(sweep), "--out", str(tmp_path / "out")])
     assert code == 2 and "dolly.toml: keyframe[0].up" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_a_path_sweep_leaves_out_lights_its_method_does_not_apply_to(tmp_path):
+    """pssm along a path on a spot light is left out of the plan (counted), as [shadow] does: never a failed run."""
+    (tmp_path / "dolly.toml").write_text(DOLLY)
+    sweep = tmp_path / "sweep.toml"
+    text = SWEEP.format(path="dolly.toml").replace(
+        f'scenes = ["{ROOT / "scenes" / "long_view.xml"}"]',
+        f'scenes = ["{ROOT / "scenes" / "long_view.xml"}", "{ROOT / "scenes" / "spot_box_sphere.xml"}"]')
+    text = text.replace('fit = [{ cascade_fit = "tight", snap_texels = false }, '
+                        '{ cascade_fit = "sphere", snap_texels = true }]', 'cascade_fit = "sphere"')
+    assert "spot_box_sphere.xml" in text and 'cascade_fit = "sphere"\n' in text
+    sweep.write_text(text)
+    code, out, err = run_cli(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--reference", str(tmp_path / "ref"),
+                              "--no-images"])
+    assert code == 0, err
+    rows = [json.loads(line) for line in (tmp_path / "out" / "results.jsonl").read_text().splitlines()]
+    assert [Path(r["scene"]).name for r in rows] == ["long_view.xml"]
+    assert not (tmp_path / "out" / "errors.log").exists()
+    assert "pssm" in out and "spot" in out  # the plan says what it left out
