@@ -307,3 +307,16 @@ def test_clipping_to_the_view_keeps_shared_edges_shared_and_winds_by_contributio
     u, v = ndc[:, 1] - ndc[:, 0], ndc[:, 2] - ndc[:, 0]
     area = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
     assert np.all((area > 0) == (out[:, 0, 11] < 0))
+
+
+def test_a_sweep_plans_shadow_volumes_beside_the_maps_and_leaves_out_their_filters(tmp_path):
+    from shadowcheck.sweep.driver import plan_sweep
+    from shadowcheck.sweep.sweep_file import load_sweep
+
+    path = tmp_path / "s.toml"
+    path.write_text(f'name = "s"\nscenes = ["{ROOT / "scenes" / "spot_box_sphere.xml"}"]\nwidth = 32\nheight = 24\n'
+                    '[shadow]\nmethod = ["uniform", "shadow-volume"]\nfilter = ["hard", "pcf"]\n')
+    plan = plan_sweep(load_sweep(path))
+    drawn = sorted((r.config["method"], r.config["filter"]) for r in plan.runs)
+    assert drawn == [("shadow-volume", "hard"), ("uniform", "hard"), ("uniform", "pcf")]
+    assert sum(plan.inapplicable.values()) == 1 and "no filter pcf" in plan.inapplicable_line
