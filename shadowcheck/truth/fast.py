@@ -169,13 +169,12 @@ def gbuffer(ts, view) -> GBuffer:
     buf = _buffers(ts)
     consts = _view_constants(ts, view)
     form = _pick_ray_form(ts, view, consts)
-    depth_out = np.empty(n, np.float32)
-    pos_out = np.empty((n, 3), np.float32)
-    nrm_out = np.empty((n, 3), np.float32)
-    sid_out = np.empty(n, np.int32)
-    t_img = np.empty(n, np.float32)  # ray parameters, for the spike test's neighbours
     # a power of two, and more than the two rows the spike test reads around a pixel
     chunk = 1 << (max(int(CHUNK_PIXELS), 2 * (w + 1)) - 1).bit_length()
+    single = n <= chunk  # one chunk: the outputs are the kernel's own arrays (numpy views, no copy)
+    out = {} if single else {"depth": np.empty(n, np.float32), "pos": np.empty((n, 3), np.float32),
+                             "nrm": np.empty((n, 3), np.float32), "sid": np.empty(n, np.int32),
+                             "t": np.empty(n, np.float32)}  # t: ray parameters, for the spike test
 
     def trace(a, b):
         if form is None:  # numpy's rays of the rows that hold [a, b), uploaded
@@ -211,17 +210,20 @@ def gbuffer(ts, view) -> GBuffer:
         rec = _hit_records(mi, buf, consts, d, t, prim, b1, b2)
         dr.eval(t, prim, b1, b2, *rec)
         del pi, ray, o, d, maxt
-        t_img[a:b] = t.numpy()
-        depth_out[a:b], sid_out[a:b] = rec[0].numpy(), rec[3].numpy()
-        pos_out[a:b] = rec[1].numpy().reshape(-1, 3)
-        nrm_out[a:b] = rec[2].numpy().reshape(-1, 3)
+        views = {"t": t.numpy(), "depth": rec[0].numpy(), "pos": rec[1].numpy().reshape(-1, 3),
+                 "nrm": rec[2].numpy().reshape(-1, 3), "sid": rec[3].numpy()}
+        if single:
+            out.update(views)
+        else:
+            for k, v in views.items():
+                out[k][a:b] = v
         return a, b, rays_of, (t, prim, b1, b2)
 
     def repair(a, b, rays_of, raw):
         # _spikes on [a, b): t > max(p, q) * (1 + ratio) in float64 for an opposite
         # pair (p, q) of neighbours, inf outside the image
         lo, hi = max(0, a - w - 1), min(n, b + w + 1)
-        win = F32(t_img[lo:hi])
+        win = F32(out["t"][lo:hi])
         a_d, lo_d = dr.opaque(I32, a), dr.opaque(I32, lo)
         idx = dr.arange(I32, b - a) + a_d
         ii, jj = idx % w, idx // w
@@ -250,9 +252,9 @@ def gbuffer(ts, view) -> GBuffer:
                            F32(fixed.uv[:, 0].astype(np.float32)), F32(fixed.uv[:, 1].astype(np.float32)))
         dr.eval(*fix)
         at = a + sidx.numpy().astype(np.int64)
-        depth_out[at], sid_out[at] = fix[0].numpy(), fix[3].numpy()
-        pos_out[at] = fix[1].numpy().reshape(-1, 3)
-        nrm_out[at] = fix[2].numpy().reshape(-1, 3)
+        out["depth"][at], out["sid"][at] = fix[0].numpy(), fix[3].numpy()
+        out["pos"][at] = fix[1].numpy().reshape(-1, 3)
+        out["nrm"][at] = fix[2].numpy().reshape(-1, 3)
 
     pending = None  # the chunk traced last: its spike test waits for the next chunk's depths
     for a in range(0, n, chunk):
@@ -263,5 +265,5 @@ def gbuffer(ts, view) -> GBuffer:
     if pending is not None:
         repair(*pending)
     del pending
-    return GBuffer(depth=depth_out.reshape(h, w), position=pos_out.reshape(h, w, 3),
-                   normal=nrm_out.reshape(h, w, 3), shape_id=sid_out.reshape(h, w))
+    return GBuffer(depth=out["depth"].reshape(h, w), position=out["pos"].reshape(h, w, 3),
+                   normal=out["nrm"].reshape(h, w, 3), shape_id=out["sid"].reshape(h, w))
