@@ -122,6 +122,7 @@ class ShadowVolumes(Technique):
             fbo.use()
             ctx.viewport = (0, 0, w, h)
             ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+            ctx.front_face = "ccw"  # gl_FrontFacing's meaning the faces are wound for (geometry.clip_to_view)
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = (moderngl.ONE, moderngl.ONE)
             ctx.blend_equation = moderngl.FUNC_ADD
