@@ -271,7 +271,7 @@ def test_compare_takes_the_method_and_refuses_a_filter_beside_it(tmp_path):
     scene = str(ROOT / "scenes" / "spot_box_sphere.xml")
     out = tmp_path / "r.json"
     code, _, err = run(["compare", scene, "--method", "shadow-volume", "--width", "48", "--height", "36",
-                        "--no-cache", "--json", str(out)])
+                        "--reference", str(tmp_path / "ref"), "--json", str(out)])
     assert code == 0, err
     record = json.loads(out.read_text())
     assert record["config"]["method"] == "shadow-volume" and record["cost"]["silhouette_edges"] > 0
