@@ -93,9 +93,10 @@ def frame_summary(path: CameraPath, f: int) -> dict:
 def run_path(scene: Scene, base_view: View, light: Light, config: ShadowConfig, path: CameraPath, *, sensor: int,
              store: ReferenceStore | None, use_cache: bool = True, gl=None, keep_frames: bool = False) -> PathRun:
     """Score `config` along `path` (module docstring). base_view: the sensor as `select`
-    returns it (film size and clip planes). keep_frames: keep every frame's buffers (for
-    the report's flip-book: one small RGB image per frame, not the buffers). A method that does not apply to the light, an area light or
-    a non-perspective sensor is an InputError before anything is traced."""
+    returns it (film size and clip planes). keep_frames: keep every frame's flip-book image
+    (truth | raster | error, small RGB; not the buffers). A method that does not apply to
+    the light, an area light or a non-perspective sensor is an InputError before anything
+    is traced."""
     from shadowcheck.raster.context import gl_context  # moderngl: only where a raster is drawn
     from shadowcheck.raster.gbuffer import RasterScene
     from shadowcheck.raster.shadows import ShadowRenderer
