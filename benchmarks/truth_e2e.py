@@ -17,7 +17,7 @@ Before/after in one run: `--before REV` exports the package at git revision REV 
 a temporary folder and runs the same children against it (the "before" code), so both
 sides are measured on the same machine minutes apart.
 
-    .venv/bin/python benchmarks/truth_e2e.py [--before REV] [--quick] --out FILE.json
+    .venv/bin/python benchmarks/truth_e2e.py [--before REV] [--quick] [--parts speed,ao,memory] --out FILE.json
 """
 
 from __future__ import annotations
@@ -220,6 +220,7 @@ def main(argv=None) -> int:
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--before", default=None, help="git revision whose package is the 'before' code")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--parts", default="speed,ao,memory", help="comma-separated: speed, ao, memory")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
     if args.child:
@@ -238,7 +239,8 @@ def main(argv=None) -> int:
     speed_sizes = ["1024x768"] if args.quick else ["1024x768", "2048x1536"]
     mem_sizes = ["1024x768"] if args.quick else ["1024x768", "2048x1536", "4096x3072"]
     result = {"speed": [], "memory": [], "machine": common.cpu_model(), "cores": os.cpu_count()}
-    for scene in scenes:
+    parts = set(args.parts.split(","))
+    for scene in scenes if "speed" in parts else []:
         for size in speed_sizes:
             for code, path in codes.items():  # interleaved: before, after, per scene and size
                 r = run_child(path, ["--scene", scene, "--size", size, "--reps", str(args.reps)])
@@ -249,13 +251,13 @@ def main(argv=None) -> int:
                       f"ratio {r['ratio']:.2f} (with BVH build {r['build_s']:.2f} s: {r['ratio_with_build']:.2f})",
                       flush=True)
     ao_size = "256x192" if args.quick else "512x384"
-    for code, path in codes.items():
+    for code, path in codes.items() if "ao" in parts else ():
         r = run_child(path, ["--scene", args.scene, "--size", ao_size, "--ao", "--reps", str(args.reps)])
         r.update(code=code, scene=Path(args.scene).name)
         result.setdefault("ao", []).append(r)
         print(f"{code:6s} ao {ao_size} {r['ao_samples']} samples: truth {r['truth'] * 1e3:7.1f} ms, bare ray_test "
               f"{r['bare'] * 1e3:6.1f} ms ({r['rays']:,} rays), ratio {r['ratio']:.2f}", flush=True)
-    for size in mem_sizes:
+    for size in mem_sizes if "memory" in parts else []:
         for code, path in codes.items():
             r = run_child(path, ["--scene", args.scene, "--size", size, "--memory"])
             r.update(code=code, scene=Path(args.scene).name)

@@ -33,7 +33,8 @@ hash of (seed, pixel index, replicate or sample, dimension); they are traced in
 chunks of at most `chunk_rays` rays. Two implementations of one estimator:
 `_trace_ao_drjit` (the default for a TruthScene or a Mitsuba scene with the
 'stratified' sequence) makes the rays, traces them and counts the unoccluded
-ones per (pixel, replicate) in Dr.Jit kernels, with the same float64 operations
+ones per (pixel, replicate) in one Dr.Jit kernel (a lane per (pixel, replicate),
+a loop over its rays), with the same float64 operations
 in the same order as the numpy reference `_trace_ao_numpy` (used for occlusion
 callables, the 'independent' sequence and `fast=False`): the same hash in
 UInt64, Hammersley points by bit reversal, float64 directions rounded once to
@@ -324,14 +325,18 @@ def _reverse_bits32(v):
 
 
 def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_rays) -> AOTruth:
-    """`trace_ao` ('stratified') with rays made, traced and counted in Dr.Jit kernels.
+    """`trace_ao` ('stratified') with rays made, traced and counted in one Dr.Jit kernel.
 
-    Ray r of a chunk serves pixel r // N, sample s = r % N of replicate k; every
+    One lane per (pixel p, replicate k) of a chunk, lane = p * K + k: it makes what its
+    M_k rays share once (the rotation hash(seed, pixel, k), the normal normalised, its
+    basis, the origin x + eps n rounded once to float32), then a symbolic loop over
+    j < M_k makes ray j (Hammersley point + rotation mod 1, cosine direction, the basis
+    product rounded once to float32), traces it and counts it when unoccluded. Every
     float64 operation is the numpy reference's, in its order (sample_square,
-    cosine_directions, orthonormal_basis, the basis product, x + eps n rounded
-    once to float32). Unoccluded rays are counted per (pixel, replicate) by an
-    integer scatter-add; count / M_k is exactly numpy's mean of the 0/1
-    visibilities, and the replicate statistics are computed in numpy as there.
+    cosine_directions, orthonormal_basis, the basis product); count / M_k is exactly
+    numpy's mean of the 0/1 visibilities, and the replicate statistics are computed in
+    numpy as there. (The per-ray form, one lane per ray with a scatter-add of the
+    counts, made the shared values once per ray: ~20 % slower end to end.)
     """
     import drjit as dr
 
@@ -348,7 +353,6 @@ def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_
     samples = int(samples)
     sizes = replicate_sizes(samples)
     K = len(sizes)
-    bounds = np.cumsum([0] + sizes)
     m_per_col = np.asarray(sizes, np.float64)
     with np.errstate(over="ignore"):
         h0 = int(_mix64(np.uint64(seed) * _GOLDEN + np.uint64(0x632BE59BD9B4E019)))
@@ -362,6 +366,7 @@ def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_
     eps_d = dr.opaque(F64, float(eps))
     h0_d = dr.opaque(U64, h0)
     maxt_d = dr.opaque(F32, float(np.float32(radius)))
+    sizes_d = U32(np.asarray(sizes, np.uint32))
 
     def hash_uniform_dr(*keys):
         hh = U64(h0_d)
@@ -375,22 +380,16 @@ def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_
         pos_d = [F32(np.ascontiguousarray(pos_all[idx, c])) for c in range(3)]
         nrm_d = [F32(np.ascontiguousarray(nrm_all[idx, c])) for c in range(3)]
         pix_d = U64(idx.astype(np.uint64))
-        r = dr.arange(U32, count * samples)
-        p = r // samples
-        s = r % samples
-        k = U32(0)
-        for b in bounds[1:-1]:
-            k += dr.select(s >= int(b), U32(1), U32(0))
-        kb = dr.gather(U32, U32(bounds[:-1].astype(np.uint32)), k)
-        m = F64(dr.gather(U32, U32(np.asarray(sizes, np.uint32)), k))
-        j = s - kb
-        # sample_square: Hammersley ((j + 1/2) / M_k, radical_inverse_2(j)) + hash rotation, mod 1
+        lane = dr.arange(U32, count * K)
+        p = lane // K
+        k = lane % K
+        m_u = dr.gather(U32, sizes_d, k)
+        m = F64(m_u)
+        # the rotation of replicate k (sample_square's hash_uniform(seed, pixel, k, dim))
         pixel = dr.gather(U64, pix_d, p)
         k64 = U64(k)
-        u1 = (F64(j) + 0.5) / m + hash_uniform_dr(pixel, k64, U64(0))
-        u2 = F64(_reverse_bits32(j)) * (1.0 / 4294967296.0) + hash_uniform_dr(pixel, k64, U64(1))
-        u1 = u1 - dr.floor(u1)
-        u2 = u2 - dr.floor(u2)
+        rot1 = hash_uniform_dr(pixel, k64, U64(0))
+        rot2 = hash_uniform_dr(pixel, k64, U64(1))
         # the normal, normalised as np.linalg.norm does ((x^2 + y^2) + z^2), and its basis
         nx, ny, nz = (F64(dr.gather(F32, c, p)) for c in nrm_d)
         norm = dr.sqrt(nx * nx + ny * ny + nz * nz)
@@ -400,22 +399,31 @@ def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_
         bb = nx * ny * a
         tx, ty, tz = 1.0 + sign * nx * nx * a, sign * bb, -sign * nx
         bx, by, bz = bb, sign + ny * ny * a, -ny
-        # cosine_directions
-        rr = dr.sqrt(u1)
-        phi = float(2.0 * np.pi) * u2  # the reference's (2 pi) * u2, a Python float (not np.float64 * array)
-        lx, ly, lz = rr * dr.cos(phi), rr * dr.sin(phi), dr.sqrt(dr.maximum(0.0, 1.0 - u1))
-        d = mi.Vector3f(F32(lx * tx + ly * bx + lz * nx), F32(lx * ty + ly * by + lz * ny),
-                        F32(lx * tz + ly * bz + lz * nz))
         px, py, pz = (F64(dr.gather(F32, c, p)) for c in pos_d)
         o = mi.Point3f(F32(px + eps_d * nx), F32(py + eps_d * ny), F32(pz + eps_d * nz))
-        ray = mi.Ray3f(o, d)
-        ray.maxt = F32(maxt_d)
-        hit = mi_scene.ray_test(ray)
-        seen = dr.zeros(U32, count * K)
-        dr.scatter_reduce(dr.ReduceOp.Add, seen, dr.select(hit, U32(0), U32(1)), p * K + k)
+        maxt = F32(maxt_d)
+
+        def ray_j(j, seen):
+            # sample_square: Hammersley ((j + 1/2) / M_k, radical_inverse_2(j)) + rotation, mod 1
+            u1 = (F64(j) + 0.5) / m + rot1
+            u2 = F64(_reverse_bits32(j)) * (1.0 / 4294967296.0) + rot2
+            u1 = u1 - dr.floor(u1)
+            u2 = u2 - dr.floor(u2)
+            # cosine_directions, then the basis product
+            rr = dr.sqrt(u1)
+            phi = float(2.0 * np.pi) * u2  # the reference's (2 pi) * u2, a Python float (not np.float64 * array)
+            lx, ly, lz = rr * dr.cos(phi), rr * dr.sin(phi), dr.sqrt(dr.maximum(0.0, 1.0 - u1))
+            d = mi.Vector3f(F32(lx * tx + ly * bx + lz * nx), F32(lx * ty + ly * by + lz * ny),
+                            F32(lx * tz + ly * bz + lz * nz))
+            ray = mi.Ray3f(o, d)
+            ray.maxt = maxt
+            hit = mi_scene.ray_test(ray)
+            return j + 1, seen + dr.select(hit, U32(0), U32(1))
+
+        _, seen = dr.while_loop(state=(U32(0), dr.zeros(U32, count * K)), cond=lambda j, seen: j < m_u, body=ray_j)
         dr.eval(seen)
         means = np.array(seen, dtype=np.float64).reshape(count, K) / m_per_col
-        del seen, hit, ray, o, d
+        del seen
         ao_flat[idx] = means.mean(axis=1)
         if K >= 2:
             se_flat[idx] = means.std(axis=1, ddof=1) / math.sqrt(K)

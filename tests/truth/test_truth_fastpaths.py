@@ -167,3 +167,19 @@ def test_light_fast_path_takes_float64_gbuffers_to_the_reference():
         np.testing.assert_array_equal(got.state, ref.state)
         np.testing.assert_array_equal(got.occluder_distance, ref.occluder_distance)
         assert (got.state == 4).any()  # shadowed pixels exist: the comparison is not trivial
+
+
+@pytest.mark.parametrize("samples,seed", [(13, 4), (1030, 1)])
+def test_ao_fast_path_with_replicates_of_unequal_sizes(samples, seed):
+    """The kernel's lanes loop over their own replicate's M_k rays: 13 = 2+2+2+2+2+1+1+1
+    and 1030 = 6 x 129 + 2 x 128 samples give the numpy reference's answer."""
+    scene = load_scene(str(SCENES / "ao_crease.xml"))
+    with TruthScene(scene) as ts:
+        gb = ts.gbuffer(scene.view(0).resized(24, 18))
+        assert tao.replicate_sizes(samples)[0] != tao.replicate_sizes(samples)[-1]
+        radius = 0.2 * ts.scale
+        fast = tao.trace_ao(ts, gb, radius=radius, samples=samples, seed=seed, chunk_rays=50_000)
+        ref = tao.trace_ao(ts, gb, radius=radius, samples=samples, seed=seed, fast=False)
+        assert_same_ao(fast, ref)
+        covered = np.isfinite(ref.ao)
+        assert np.any((ref.ao[covered] > 0) & (ref.ao[covered] < 1))
