@@ -264,11 +264,42 @@ def trace_ao(
                            chunk_rays=chunk_rays)
 
 
-def _covered_pixels(gb: GBuffer) -> np.ndarray:
-    """Flat indices of the pixels that get AO: covered, finite position, unit normal."""
+def _covered_pixels_reference(gb: GBuffer) -> np.ndarray:
+    """`_covered_pixels` as first written (the reference its tests compare with)."""
     normal_ok = np.linalg.norm(np.nan_to_num(gb.normal.astype(np.float64)), axis=-1) > 0.5  # unit normals
     covered = gb.covered & np.all(np.isfinite(gb.position), axis=-1) & normal_ok
     return np.flatnonzero(covered.ravel())
+
+
+def _covered_pixels(gb: GBuffer) -> np.ndarray:
+    """Flat indices of the pixels that get AO: covered, finite position, unit normal.
+
+    The reference's |nan_to_num(n)| > 0.5 with np.linalg.norm's own operations
+    (sqrt(add.reduce(n * n, axis=-1))), without the nan_to_num pass: where n is finite
+    nan_to_num changes nothing, and the rows that are not finite get the reference's
+    formula on just them."""
+    n = gb.normal.reshape(-1, 3).astype(np.float64)
+    norm = np.sqrt(np.add.reduce(n * n, axis=-1))
+    bad = ~np.isfinite(norm)
+    if bad.any():
+        with np.errstate(over="ignore"):  # inf -> the largest float64, squared
+            norm[bad] = np.linalg.norm(np.nan_to_num(n[bad]), axis=-1)
+    pos = gb.position.reshape(-1, 3)
+    covered = gb.covered.reshape(-1) & np.isfinite(pos[:, 0]) & np.isfinite(pos[:, 1]) & np.isfinite(pos[:, 2])
+    return np.flatnonzero(covered & (norm > 0.5))
+
+
+def _replicate_stats(means: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(means.mean(axis=1), means.std(axis=1, ddof=1)) of (P, K >= 2) float64 replicate
+    means with numpy's own operations (numpy/_core/_methods.py _mean, _var: add.reduce,
+    true_divide by the count, subtract, square, add.reduce, divide by K - 1, sqrt), the
+    sum over replicates made once for both."""
+    k = means.shape[1]
+    mu = np.true_divide(np.add.reduce(means, axis=1, keepdims=True), k)
+    x = np.subtract(means, mu)
+    np.square(x, out=x)
+    var = np.true_divide(np.add.reduce(x, axis=1), k - 1)
+    return mu[:, 0], np.sqrt(var)
 
 
 def _trace_ao_numpy(occluded: Occluder, gb: GBuffer, *, radius, samples, seed, eps, sequence, chunk_rays) -> AOTruth:
@@ -424,9 +455,11 @@ def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_
         dr.eval(seen)
         means = np.array(seen, dtype=np.float64).reshape(count, K) / m_per_col
         del seen
-        ao_flat[idx] = means.mean(axis=1)
         if K >= 2:
-            se_flat[idx] = means.std(axis=1, ddof=1) / math.sqrt(K)
+            mean, std = _replicate_stats(means)
+            ao_flat[idx] = mean
+            se_flat[idx] = std / math.sqrt(K)
         else:
+            ao_flat[idx] = means.mean(axis=1)
             se_flat[idx] = SINGLE_SAMPLE_STDERR
     return AOTruth(ao=ao, stderr=stderr, radius=float(radius), samples=int(samples), seed=int(seed))

@@ -183,3 +183,41 @@ def test_ao_fast_path_with_replicates_of_unequal_sizes(samples, seed):
         assert_same_ao(fast, ref)
         covered = np.isfinite(ref.ao)
         assert np.any((ref.ao[covered] > 0) & (ref.ao[covered] < 1))
+
+
+def test_ao_covered_pixels_and_replicate_stats_are_the_references():
+    """`_covered_pixels` (no nan_to_num pass) and `_replicate_stats` (one sum for mean
+    and std) against the code they replace: normals that are unit, short (|n| = 0.5
+    exactly, just above), zero, partly nan or inf, positions with nan or inf; replicate
+    means of counts over M_k and random ones, K = 2..8."""
+    from shadowcheck.model.buffers import GBuffer
+
+    rng = np.random.default_rng(5)
+    h, w = 40, 30
+    n = rng.normal(size=(h, w, 3)).astype(np.float32)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    flat = n.reshape(-1, 3)
+    flat[0:50] *= rng.uniform(0.3, 0.7, (50, 1)).astype(np.float32)  # both sides of |n| = 0.5
+    flat[50] = (0.5, 0.0, 0.0)
+    flat[51] = (np.nextafter(np.float32(0.5), np.float32(1)), 0.0, 0.0)
+    flat[52] = 0.0
+    flat[53] = (np.nan, 0.9, 0.1)  # nan_to_num keeps |(0, 0.9, 0.1)| > 0.5
+    flat[54] = (np.nan, 0.1, 0.1)
+    flat[55] = (np.inf, 0.0, 0.0)
+    flat[56] = (-np.inf, np.nan, 0.0)
+    pos = rng.normal(size=(h, w, 3)).astype(np.float32)
+    pos.reshape(-1, 3)[60] = (np.nan, 0, 0)
+    pos.reshape(-1, 3)[61] = (0, np.inf, 0)
+    sid = np.where(rng.uniform(size=(h, w)) < 0.9, 0, -1).astype(np.int32)
+    sid.reshape(-1)[:62] = 0
+    gb = GBuffer(depth=np.ones((h, w), np.float32), position=pos, normal=n, shape_id=sid)
+    with np.errstate(over="ignore"):
+        ref = tao._covered_pixels_reference(gb)
+    np.testing.assert_array_equal(tao._covered_pixels(gb), ref)
+    assert 53 in ref and 55 in ref and 51 in ref and 50 not in ref and 54 not in ref and 60 not in ref
+    for k in range(2, 9):
+        m = np.arange(k) % 3 + 5.0
+        for means in (rng.integers(0, 6, (997, k)) / m, rng.uniform(size=(501, k))):
+            mean, std = tao._replicate_stats(means)
+            np.testing.assert_array_equal(mean, means.mean(axis=1))
+            np.testing.assert_array_equal(std, means.std(axis=1, ddof=1))
