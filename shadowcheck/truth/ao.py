@@ -274,32 +274,46 @@ def _covered_pixels_reference(gb: GBuffer) -> np.ndarray:
 def _covered_pixels(gb: GBuffer) -> np.ndarray:
     """Flat indices of the pixels that get AO: covered, finite position, unit normal.
 
-    The reference's |nan_to_num(n)| > 0.5 with np.linalg.norm's own operations
-    (sqrt(add.reduce(n * n, axis=-1))), without the nan_to_num pass: where n is finite
-    nan_to_num changes nothing, and the rows that are not finite get the reference's
-    formula on just them."""
-    n = gb.normal.reshape(-1, 3).astype(np.float64)
-    norm = np.sqrt(np.add.reduce(n * n, axis=-1))
+    The reference's |nan_to_num(n)| > 0.5 with np.linalg.norm's operations
+    (sqrt(add.reduce(n * n, axis=-1)), a 3-term row summed one by one: (x^2 + y^2) + z^2)
+    by columns, without the nan_to_num pass: where n is finite nan_to_num changes
+    nothing, and the rows that are not finite get the reference's formula on just them."""
+    n = gb.normal.reshape(-1, 3)
+    x, y, z = (n[:, c].astype(np.float64) for c in range(3))
+    norm = np.sqrt((x * x + y * y) + z * z)
     bad = ~np.isfinite(norm)
     if bad.any():
         with np.errstate(over="ignore"):  # inf -> the largest float64, squared
-            norm[bad] = np.linalg.norm(np.nan_to_num(n[bad]), axis=-1)
+            norm[bad] = np.linalg.norm(np.nan_to_num(n[bad].astype(np.float64)), axis=-1)
     pos = gb.position.reshape(-1, 3)
     covered = gb.covered.reshape(-1) & np.isfinite(pos[:, 0]) & np.isfinite(pos[:, 1]) & np.isfinite(pos[:, 2])
     return np.flatnonzero(covered & (norm > 0.5))
 
 
+def _row_sums(a: np.ndarray) -> np.ndarray:
+    """np.add.reduce(a, axis=1) of a (P, K) float64 array, K <= 8, as numpy 2 adds a short
+    contiguous row (its pairwise sum: one by one below 8 terms, ((a0 + a1) + (a2 + a3)) +
+    ((a4 + a5) + (a6 + a7)) at 8), column by column: vector adds instead of numpy's
+    per-row reduction loop (tests/truth/test_truth_fastpaths.py checks it against numpy)."""
+    c = [a[:, i] for i in range(a.shape[1])]
+    if len(c) == 8:
+        return ((c[0] + c[1]) + (c[2] + c[3])) + ((c[4] + c[5]) + (c[6] + c[7]))
+    out = c[0] + c[1]
+    for x in c[2:]:
+        out += x
+    return out
+
+
 def _replicate_stats(means: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(means.mean(axis=1), means.std(axis=1, ddof=1)) of (P, K >= 2) float64 replicate
-    means with numpy's own operations (numpy/_core/_methods.py _mean, _var: add.reduce,
-    true_divide by the count, subtract, square, add.reduce, divide by K - 1, sqrt), the
-    sum over replicates made once for both."""
+    """(means.mean(axis=1), means.std(axis=1, ddof=1)) of (P, 2 <= K <= 8) float64
+    replicate means with numpy's own operations (numpy/_core/_methods.py _mean, _var:
+    the row sum, true_divide by the count, subtract, square, the row sum, divide by
+    K - 1, sqrt), the first sum made once for both."""
     k = means.shape[1]
-    mu = np.true_divide(np.add.reduce(means, axis=1, keepdims=True), k)
-    x = np.subtract(means, mu)
+    mu = _row_sums(means) / k
+    x = means - mu[:, None]
     np.square(x, out=x)
-    var = np.true_divide(np.add.reduce(x, axis=1), k - 1)
-    return mu[:, 0], np.sqrt(var)
+    return mu, np.sqrt(_row_sums(x) / (k - 1))
 
 
 def _trace_ao_numpy(occluded: Occluder, gb: GBuffer, *, radius, samples, seed, eps, sequence, chunk_rays) -> AOTruth:

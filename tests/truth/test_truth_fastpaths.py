@@ -217,7 +217,7 @@ def test_ao_covered_pixels_and_replicate_stats_are_the_references():
     assert 53 in ref and 55 in ref and 51 in ref and 50 not in ref and 54 not in ref and 60 not in ref
     for k in range(2, 9):
         m = np.arange(k) % 3 + 5.0
-        for means in (rng.integers(0, 6, (997, k)) / m, rng.uniform(size=(501, k))):
+        for means in (rng.integers(0, 6, (997, k)) / m, rng.uniform(size=(501, k)) * 10.0 ** rng.integers(-8, 9, (501, k))):
             mean, std = tao._replicate_stats(means)
             np.testing.assert_array_equal(mean, means.mean(axis=1))
             np.testing.assert_array_equal(std, means.std(axis=1, ddof=1))
