@@ -295,12 +295,16 @@ def _row_sums(a: np.ndarray) -> np.ndarray:
     contiguous row (its pairwise sum: one by one below 8 terms, ((a0 + a1) + (a2 + a3)) +
     ((a4 + a5) + (a6 + a7)) at 8), column by column: vector adds instead of numpy's
     per-row reduction loop (tests/truth/test_truth_fastpaths.py checks it against numpy)."""
-    c = [a[:, i] for i in range(a.shape[1])]
+    return _ordered_sum([a[:, i] for i in range(a.shape[1])])
+
+
+def _ordered_sum(c: list):
+    """The sum of 2..8 columns (numpy or Dr.Jit arrays) in numpy's order for a row of that length."""
     if len(c) == 8:
         return ((c[0] + c[1]) + (c[2] + c[3])) + ((c[4] + c[5]) + (c[6] + c[7]))
     out = c[0] + c[1]
     for x in c[2:]:
-        out += x
+        out = out + x
     return out
 
 
@@ -308,12 +312,32 @@ def _replicate_stats(means: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(means.mean(axis=1), means.std(axis=1, ddof=1)) of (P, 2 <= K <= 8) float64
     replicate means with numpy's own operations (numpy/_core/_methods.py _mean, _var:
     the row sum, true_divide by the count, subtract, square, the row sum, divide by
-    K - 1, sqrt), the first sum made once for both."""
+    K - 1, sqrt), the first sum made once for both. (The kernel's `_replicate_stats_dr`
+    repeats these operations; the tests hold both to numpy's mean and std.)"""
     k = means.shape[1]
     mu = _row_sums(means) / k
     x = means - mu[:, None]
     np.square(x, out=x)
     return mu, np.sqrt(_row_sums(x) / (k - 1))
+
+
+def _replicate_stats_dr(mi, seen, sizes: list[int], count: int):
+    """AO and stderr (float32 Dr.Jit arrays) of `count` pixels from their unoccluded counts
+    per (pixel, replicate) lane, K = len(sizes) >= 2: `_replicate_stats` (and the division
+    by M_k before it, by sqrt(K) after it) with the same float64 operations in the same
+    order, so only two float32 numbers per pixel are read back."""
+    import drjit as dr
+
+    F64, F32, U32 = mi.Float64, mi.Float, mi.UInt32
+    k = len(sizes)
+    base = dr.arange(U32, count) * k
+    means = [F64(dr.gather(U32, seen, base + i)) / float(m) for i, m in enumerate(sizes)]
+    mu = _ordered_sum(means) / float(k)
+    dev = [(x - mu) * (x - mu) for x in means]
+    std = dr.sqrt(_ordered_sum(dev) / float(k - 1))
+    ao, se = F32(mu), F32(std / math.sqrt(k))
+    dr.eval(ao, se)
+    return ao, se
 
 
 def _trace_ao_numpy(occluded: Occluder, gb: GBuffer, *, radius, samples, seed, eps, sequence, chunk_rays) -> AOTruth:
@@ -467,13 +491,12 @@ def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_
 
         _, seen = dr.while_loop(state=(U32(0), dr.zeros(U32, count * K)), cond=lambda j, seen: j < m_u, body=ray_j)
         dr.eval(seen)
-        means = np.array(seen, dtype=np.float64).reshape(count, K) / m_per_col
-        del seen
         if K >= 2:
-            mean, std = _replicate_stats(means)
-            ao_flat[idx] = mean
-            se_flat[idx] = std / math.sqrt(K)
+            ao_d, se_d = _replicate_stats_dr(mi, seen, sizes, count)
+            ao_flat[idx] = ao_d.numpy()
+            se_flat[idx] = se_d.numpy()
         else:
-            ao_flat[idx] = means.mean(axis=1)
+            ao_flat[idx] = np.array(seen, dtype=np.float64) / m_per_col[0]
             se_flat[idx] = SINGLE_SAMPLE_STDERR
+        del seen
     return AOTruth(ao=ao, stderr=stderr, radius=float(radius), samples=int(samples), seed=int(seed))

@@ -221,3 +221,21 @@ def test_ao_covered_pixels_and_replicate_stats_are_the_references():
             mean, std = tao._replicate_stats(means)
             np.testing.assert_array_equal(mean, means.mean(axis=1))
             np.testing.assert_array_equal(std, means.std(axis=1, ddof=1))
+
+
+def test_ao_kernel_replicate_stats_are_numpys_mean_and_std():
+    """The kernel's statistics (`_replicate_stats_dr`) against the numpy reference's
+    means = counts / M_k, means.mean(axis=1) and means.std(axis=1, ddof=1) / sqrt(K),
+    rounded to float32, for K = 2..8 replicates of unequal sizes."""
+    from shadowcheck.truth import variant
+
+    mi = variant.mitsuba()
+    rng = np.random.default_rng(8)
+    for samples in (2, 3, 5, 8, 13, 64, 300, 1031):
+        sizes = tao.replicate_sizes(samples)
+        k = len(sizes)
+        counts = np.stack([rng.integers(0, m + 1, 4001) for m in sizes], 1)
+        ao, se = tao._replicate_stats_dr(mi, mi.UInt32(counts.reshape(-1).astype(np.uint32)), sizes, len(counts))
+        means = counts.astype(np.float64) / np.asarray(sizes, np.float64)
+        np.testing.assert_array_equal(ao.numpy(), means.mean(axis=1).astype(np.float32))
+        np.testing.assert_array_equal(se.numpy(), (means.std(axis=1, ddof=1) / np.sqrt(k)).astype(np.float32))
