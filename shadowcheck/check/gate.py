@@ -56,6 +56,8 @@ from shadowcheck.model.scene_params import from_toml
 from shadowcheck.model.scene_params import merged as merged_params
 from shadowcheck.pipeline.ao import run_ao
 from shadowcheck.pipeline.outputs import write_run
+from shadowcheck.pipeline.path import run_path
+from shadowcheck.pipeline.path_file import read_path
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.results_folder import RUNS_DIR, ResultsFolder, check_folder_writable, check_target, writing
 from shadowcheck.pipeline.shadow import AREA_RUN_OPTIONS, area_run_configs, run_shadow, select
@@ -75,10 +77,11 @@ SOFT_METRICS = frozenset(metric_names.names("soft"))
 # record carries is known once the check ran: `evaluate` says why one is missing.
 CHECK_METRICS = {"shadow": tuple(dict.fromkeys(KNOWN_METRICS["shadow"] + KNOWN_METRICS["soft"]
                                                + KNOWN_METRICS["volumes"])),  # volumes: a shadow-volume run's cost
-                 "ao": KNOWN_METRICS["ao"]}
+                 "ao": KNOWN_METRICS["ao"],
+                 "path": KNOWN_METRICS["path"]}  # a shadow check with `path = ...` bounds the path metrics (flicker)
 
 CHECK_KEYS = ("name", "kind", "scene", "sensor", "light", "width", "height", "config", "thresholds", "defines",
-              "search_path", *ENGINE_KEYS)
+              "search_path", "path", *ENGINE_KEYS)
 DEFAULT_KEYS = ("kind", "scene", "sensor", "light", "width", "height", "config", "thresholds", "defines", "search_path")
 TOP_KEYS = ("reference", "defaults", "check")
 
@@ -225,7 +228,7 @@ def load_config(path=None, cwd=None) -> CheckConfig:
         if not isinstance(ecfg, dict):
             raise InputError(f"{where}.config: must be a table of shadow-map options, e.g. {{ method = \"uniform\" }}")
         kind = merged.get("kind", "shadow")
-        if kind not in CHECK_METRICS:  # "soft" is a metric kind, not a check kind (a shadow check on an area light)
+        if kind not in CHECK_METRICS or kind == "path":  # "soft", "path": metric kinds, not check kinds
             raise InputError(f"{where}.kind: {kind!r} is not 'shadow' or 'ao'")
         engine = engine_entry(entry, where, base)  # an engine's image instead of a technique (check/engine.py)
         if engine is not None and kind != "shadow":
@@ -254,8 +257,11 @@ def load_config(path=None, cwd=None) -> CheckConfig:
         own = entry.get("thresholds", [])
         if not isinstance(own, list):
             raise InputError(f"{where}.thresholds: must be a list of strings like [\"ssim >= 0.97\"]")
-        thresholds = [parse_threshold(t, f"{file}: {prefix}defaults.thresholds[{k}]", kind) for k, t in enumerate(raw)]
-        thresholds += [parse_threshold(t, f"{where}.thresholds[{k}]", kind) for k, t in enumerate(own)]
+        camera_path = check_path(entry, where, base, kind, engine)
+        bounded = "path" if camera_path is not None else kind  # a path check bounds the path metrics
+        thresholds = [parse_threshold(t, f"{file}: {prefix}defaults.thresholds[{k}]", bounded)
+                      for k, t in enumerate(raw)]
+        thresholds += [parse_threshold(t, f"{where}.thresholds[{k}]", bounded) for k, t in enumerate(own)]
         if not thresholds:
             raise InputError(f"{where}.thresholds: no thresholds")
         if engine is not None:
@@ -268,6 +274,7 @@ def load_config(path=None, cwd=None) -> CheckConfig:
                 name = f"{scene.stem}-s{sensor}-ao-{config['method']}-{config['samples']}"
             else:
                 name = f"{scene.stem}-s{sensor}-l{light}-{config['method']}-{config['resolution']}"
+                name += f"-path-{camera_path.stem}" if camera_path is not None else ""
             n, k = name, 2
             while n in names:
                 n, k = f"{name}-{k}", k + 1
@@ -282,13 +289,29 @@ def load_config(path=None, cwd=None) -> CheckConfig:
             raise InputError(f"{where}.name: {name!r} is used by another check")
         names.add(name)
         checks.append(CheckSpec(i, name, kind, scene, scene_text, sensor, light, width, height, config, thresholds,
-                                params, engine))
+                                params, engine, camera_path))
     if not checks:
         raise InputError(f"{file}: no [[{prefix}check]] entries")
     ref_path = None
     if reference is not None:
         ref_path = Path(reference) if Path(reference).is_absolute() else base / reference
     return CheckConfig(path=path, checks=checks, reference=ref_path)
+
+
+def check_path(entry: dict, where: str, base: Path, kind: str, engine) -> Path | None:
+    """A check's camera path file (`path = "dolly.toml"`, relative to the config), read
+    and validated now (pipeline.path_file: errors name that file and field); None
+    without one. Only a technique's shadow check runs along a path."""
+    text = entry.get("path")
+    if text is None:
+        return None
+    if not isinstance(text, str) or not text:
+        raise InputError(f"{where}.path: must be a camera path file (TOML), relative to the config")
+    if kind != "shadow" or engine is not None:
+        raise InputError(f"{where}.path: a camera path runs a technique's shadow check (kind = \"shadow\", no image)")
+    path = Path(text) if Path(text).is_absolute() else base / text
+    read_path(str(path))
+    return path
 
 
 # ---------------------------------------------------------------- running
@@ -398,6 +421,11 @@ class Runner:
             sc = self._scene(spec)
             if spec.engine is not None:  # an engine's image, scored against the truth
                 run = run_engine_check(sc, spec, self.store)
+            elif spec.camera_path is not None:  # issue 19: the flicker of a technique along a camera path
+                view, light = select(sc, spec.sensor, spec.light, spec.width, spec.height)
+                shadow, _, _ = area_run_configs(spec.config)
+                run = run_path(sc, view, light, shadow, read_path(display_path(spec.camera_path)),
+                               sensor=spec.sensor, store=self.store, gl=self._gl())
             elif spec.kind == "ao":
                 view, _ = select(sc, spec.sensor, None, spec.width, spec.height)
                 ssao, truth, _ = ao_run_configs(spec.config)
@@ -441,6 +469,8 @@ def command_for(spec: CheckSpec, record: dict | None, reference: Path | None) ->
     else:
         base.update({"width": spec.width, "height": spec.height})
     text = report_command_for(base)
+    if spec.camera_path is not None:
+        text += " --path " + shlex.quote(display_path(spec.camera_path))
     if reference is not None:
         text += " --reference " + shlex.quote(display_path(reference))
     return text

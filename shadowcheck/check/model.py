@@ -56,6 +56,7 @@ class CheckSpec:
     thresholds: list[Threshold]
     params: SceneParams = NO_PARAMS  # the scene's -D values and -a folders ([defaults] under the check's own)
     engine: dict | None = None  # an engine check's EngineInputs fields (check/engine.py); None: a technique check
+    camera_path: Path | None = None  # a camera path file (`path = ...`): the check runs pipeline.path.run_path
 
     @property
     def where(self) -> str:
