@@ -96,6 +96,11 @@ def test_light_table_matches_the_scenes():
         assert [li.kind for li in sc.lights] == kinds, name
 
 
+def cascaded(method: str) -> bool:
+    """The cascade methods (directional lights only): PSSM and SDSM, with or without LiSPSM."""
+    return "pssm" in method or "sdsm" in method
+
+
 @pytest.mark.parametrize("name, j, method", list(cases()))
 def test_finite_matrices_and_images_and_bounded_error(gl, name, j, method):
     from shadowcheck.raster.gbuffer import RasterScene
@@ -105,13 +110,13 @@ def test_finite_matrices_and_images_and_bounded_error(gl, name, j, method):
     light = sc.light(j)
     config = ShadowConfig(method="uniform" if method == "cube" else method, resolution=RESOLUTION)
     with RasterScene(gl, sc) as rs:
-        if light.kind == "spot" and "pssm" in method:
+        if light.kind == "spot" and cascaded(method):
             with pytest.raises(InputError, match="directional"):
                 ShadowRenderer(rs).maps(view, light, config)
             return
         spaces = ShadowRenderer(rs).maps(view, light, config).spaces
         raster = rs.shadow(view, light, config)
-    assert len(spaces) == (6 if light.kind == "point" else config.cascades if "pssm" in method else 1)
+    assert len(spaces) == (6 if light.kind == "point" else config.cascades if cascaded(method) else 1)
     for k, s in enumerate(spaces):
         for what in ("view", "proj", "texture_matrix"):
             assert np.isfinite(getattr(s, what)).all(), f"map {k}: {what} not finite"
