@@ -252,7 +252,8 @@ def main(argv=None) -> int:
                       flush=True)
     ao_size = "256x192" if args.quick else "512x384"
     for code, path in codes.items() if "ao" in parts else ():
-        r = run_child(path, ["--scene", args.scene, "--size", ao_size, "--ao", "--reps", str(args.reps)])
+        r = run_child(path, ["--scene", args.scene, "--size", ao_size, "--ao", "--reps", str(args.reps),
+                             "--ao-samples", str(args.ao_samples)])
         r.update(code=code, scene=Path(args.scene).name)
         result.setdefault("ao", []).append(r)
         print(f"{code:6s} ao {ao_size} {r['ao_samples']} samples: truth {r['truth'] * 1e3:7.1f} ms, bare ray_test "
