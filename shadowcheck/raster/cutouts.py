@@ -20,6 +20,7 @@ import numpy as np
 
 from shadowcheck.errors import InputError
 from shadowcheck.model.scene import CUTOUT_FILTERS, CUTOUT_WRAPS, Scene
+from shadowcheck.model.options import MAX_IMAGE_SIDE
 from shadowcheck.raster.uniforms import set_uniform
 
 CUT_VERTEX_DTYPE = np.dtype([("uv", "<f4", 2), ("slot", "<i4")])
@@ -104,7 +105,7 @@ class CutoutTable:
         import moderngl  # only under raster/: moderngl
 
         ctx = gl.ctx
-        side = int(ctx.info.get("GL_MAX_TEXTURE_SIZE", 16384))
+        side = int(ctx.info.get("GL_MAX_TEXTURE_SIZE", MAX_IMAGE_SIDE))  # GL 4.5 guarantees at least this
         if len(self.data) > side or len(self.ints) > side:
             raise InputError(f"cut-out opacity textures: {self.data.size} texels in {len(self.ints)} tables exceed "
                              f"what one {DATA_WIDTH} x {side} texture holds")

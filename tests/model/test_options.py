@@ -99,7 +99,8 @@ def test_reproduced_command_parses_back_for_every_option():
                        penumbra_width=0.2, filter_samples=16, sample_pattern="poisson", fixed_pattern=True,
                        soft_max_radius=20.0, blocker_samples=8, moment_blur=3, moment_filter="box", min_variance=1e-4,
                        bleed_reduction=0.2, evsm_positive=30.0, evsm_negative=10.0, evsm_positive_only=True,
-                       msm_storage="float32", msm_alpha=1e-4).as_dict()
+                       msm_storage="float32", msm_alpha=1e-4, cascade_fit="sphere", light_rotation="view",
+                       blend_width=0.1, blend_mode="linear", sdsm_tight_xy=True).as_dict()
     assert all(cfg[o.name] != o.default for o in ShadowConfig.schema)  # every option differs from its default
     words = shlex.split(reproduce_command("compare", "a b.xml", ShadowConfig.schema, cfg, sensor=1, light=2,
                                           width=64, height=48))

@@ -21,6 +21,7 @@ import pytest
 from shadowcheck.catalogue import ShadowConfig
 from shadowcheck.errors import InputError
 from shadowcheck.metrics.shadow import shadow_metrics
+from shadowcheck.shadowmaps.methods import methods_for
 
 HARD = Path(__file__).resolve().parents[2] / "scenes" / "hard"
 W, H, RESOLUTION = 128, 96, 512
@@ -68,7 +69,9 @@ FIELDS = ("visibility", "receiver_depth", "occluder_depth", "bias", "depth_per_w
 def cases():
     for scene, kinds in LIGHTS.items():
         for j, kind in enumerate(kinds):
-            for method in (["cube"] if kind == "point" else ShadowConfig.schema["method"].choices):
+            # the map methods only: shadow-volume draws no maps (tests/raster/test_shadow_volumes.py
+            # runs it on this suite against the truth)
+            for method in (["cube"] if kind == "point" else methods_for(kind)):
                 yield pytest.param(scene, j, method, id=f"{scene}-{j}-{kind}-{method}")
 
 

@@ -38,7 +38,7 @@ from shadowcheck.raster.readback import read_texture
 from shadowcheck.raster.shadows import ShadowRenderer
 from shadowcheck.raster.techniques import TECHNIQUES
 from shadowcheck.raster.techniques.soft import LitRenderer, light_frame, poisson_disk, vogel_disk
-from shadowcheck.shadowmaps.methods import map_set, methods_for
+from shadowcheck.shadowmaps.methods import methods_for
 from synthetic_scenes import POINT, SPOT, SUN, box_mesh, box_scene, perspective_view, plane_mesh
 
 SOFT = ("pcf-light", "pcss", "vsm", "evsm", "msm")
@@ -95,7 +95,7 @@ def test_every_variant_compiles_for_every_light_kind(gl, name):
             for method in methods_for(kind):
                 for options in VARIANTS[name]:
                     cfg = ShadowConfig(filter=name, method="uniform" if method == "cube" else method, cascades=3, **options)
-                    maps = map_set(light, view, scene.bounds(), cfg)
+                    maps = ShadowRenderer(rs).maps(view, light, cfg)  # receivers for the methods that fit to them (sdsm)
                     defines = tech.resolve_defines(light, maps, cfg)
                     with gl.scope() as own:
                         own(gl.ctx.program(vertex_shader=shader_source("fullscreen_vs.glsl", defines),
