@@ -38,7 +38,8 @@ a loop over its rays), with the same float64 operations
 in the same order as the numpy reference `_trace_ao_numpy` (used for occlusion
 callables, the 'independent' sequence and `fast=False`): the same hash in
 UInt64, Hammersley points by bit reversal, float64 directions rounded once to
-float32, and the replicate means count / M_k and their statistics in numpy.
+float32, and the replicate means count / M_k and their statistics (a second, small
+kernel: numpy's float64 operations in numpy's summation order, `_replicate_stats_dr`).
 tests/truth/test_truth_fastpaths.py checks both array for array. (Dr.Jit's float64
 sin/cos may differ from libm's by an ulp of float64; rounded to float32 such a
 difference almost never survives: 0 of 2e6 rounded values differed.)
@@ -403,8 +404,8 @@ def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_
     product rounded once to float32), traces it and counts it when unoccluded. Every
     float64 operation is the numpy reference's, in its order (sample_square,
     cosine_directions, orthonormal_basis, the basis product); count / M_k is exactly
-    numpy's mean of the 0/1 visibilities, and the replicate statistics are computed in
-    numpy as there. (The per-ray form, one lane per ray with a scatter-add of the
+    numpy's mean of the 0/1 visibilities, and the replicate statistics are numpy's
+    (`_replicate_stats_dr`). (The per-ray form, one lane per ray with a scatter-add of the
     counts, made the shared values once per ray: ~20 % slower end to end.)
     """
     import drjit as dr
