@@ -291,16 +291,11 @@ def _covered_pixels(gb: GBuffer) -> np.ndarray:
     return np.flatnonzero(covered & (norm > 0.5))
 
 
-def _row_sums(a: np.ndarray) -> np.ndarray:
-    """np.add.reduce(a, axis=1) of a (P, K) float64 array, K <= 8, as numpy 2 adds a short
-    contiguous row (its pairwise sum: one by one below 8 terms, ((a0 + a1) + (a2 + a3)) +
-    ((a4 + a5) + (a6 + a7)) at 8), column by column: vector adds instead of numpy's
-    per-row reduction loop (tests/truth/test_truth_fastpaths.py checks it against numpy)."""
-    return _ordered_sum([a[:, i] for i in range(a.shape[1])])
-
-
 def _ordered_sum(c: list):
-    """The sum of 2..8 columns (numpy or Dr.Jit arrays) in numpy's order for a row of that length."""
+    """The sum of 2..8 columns (numpy or Dr.Jit arrays) in numpy 2's order for a row of that
+    length (np.add.reduce(a, axis=1) of a contiguous (P, K) array: its pairwise sum adds
+    one by one below 8 terms and ((a0 + a1) + (a2 + a3)) + ((a4 + a5) + (a6 + a7)) at 8;
+    tests/truth/test_truth_fastpaths.py holds it to numpy)."""
     if len(c) == 8:
         return ((c[0] + c[1]) + (c[2] + c[3])) + ((c[4] + c[5]) + (c[6] + c[7]))
     out = c[0] + c[1]
@@ -309,24 +304,13 @@ def _ordered_sum(c: list):
     return out
 
 
-def _replicate_stats(means: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(means.mean(axis=1), means.std(axis=1, ddof=1)) of (P, 2 <= K <= 8) float64
-    replicate means with numpy's own operations (numpy/_core/_methods.py _mean, _var:
-    the row sum, true_divide by the count, subtract, square, the row sum, divide by
-    K - 1, sqrt), the first sum made once for both. (The kernel's `_replicate_stats_dr`
-    repeats these operations; the tests hold both to numpy's mean and std.)"""
-    k = means.shape[1]
-    mu = _row_sums(means) / k
-    x = means - mu[:, None]
-    np.square(x, out=x)
-    return mu, np.sqrt(_row_sums(x) / (k - 1))
-
-
 def _replicate_stats_dr(mi, seen, sizes: list[int], count: int):
     """AO and stderr (float32 Dr.Jit arrays) of `count` pixels from their unoccluded counts
-    per (pixel, replicate) lane, K = len(sizes) >= 2: `_replicate_stats` (and the division
-    by M_k before it, by sqrt(K) after it) with the same float64 operations in the same
-    order, so only two float32 numbers per pixel are read back."""
+    per (pixel, replicate) lane, K = len(sizes) >= 2: the numpy reference's counts / M_k,
+    means.mean(axis=1) and means.std(axis=1, ddof=1) / sqrt(K) with numpy's float64
+    operations in numpy's order (numpy/_core/_methods.py _mean, _var: the row sum, divided
+    by K; subtract, square, the row sum, divided by K - 1, sqrt), so only two float32
+    numbers per pixel are read back."""
     import drjit as dr
 
     F64, F32, U32 = mi.Float64, mi.Float, mi.UInt32

@@ -185,11 +185,11 @@ def test_ao_fast_path_with_replicates_of_unequal_sizes(samples, seed):
         assert np.any((ref.ao[covered] > 0) & (ref.ao[covered] < 1))
 
 
-def test_ao_covered_pixels_and_replicate_stats_are_the_references():
-    """`_covered_pixels` (no nan_to_num pass) and `_replicate_stats` (one sum for mean
-    and std) against the code they replace: normals that are unit, short (|n| = 0.5
-    exactly, just above), zero, partly nan or inf, positions with nan or inf; replicate
-    means of counts over M_k and random ones, K = 2..8."""
+def test_ao_covered_pixels_and_row_sums_are_the_references():
+    """`_covered_pixels` (no nan_to_num pass) against the code it replaces: normals that
+    are unit, short (|n| = 0.5 exactly, just above), zero, partly nan or inf, positions
+    with nan or inf; `_ordered_sum` of the columns against numpy's row sum (replicate
+    means of counts over M_k and random numbers of mixed magnitude), K = 2..8."""
     from shadowcheck.model.buffers import GBuffer
 
     rng = np.random.default_rng(5)
@@ -218,9 +218,8 @@ def test_ao_covered_pixels_and_replicate_stats_are_the_references():
     for k in range(2, 9):
         m = np.arange(k) % 3 + 5.0
         for means in (rng.integers(0, 6, (997, k)) / m, rng.uniform(size=(501, k)) * 10.0 ** rng.integers(-8, 9, (501, k))):
-            mean, std = tao._replicate_stats(means)
-            np.testing.assert_array_equal(mean, means.mean(axis=1))
-            np.testing.assert_array_equal(std, means.std(axis=1, ddof=1))
+            np.testing.assert_array_equal(tao._ordered_sum([means[:, i] for i in range(k)]),
+                                          np.add.reduce(means, axis=1))
 
 
 def test_ao_kernel_replicate_stats_are_numpys_mean_and_std():
