@@ -5,23 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from cli_in_process import run as run_cli
+from path_files import write_long_view_dolly
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = ROOT / "scenes" / "long_view.xml"
-DOLLY = """frames = 4
-[[keyframe]]
-origin = [0.0, 1.5, 0.0]
-target = [0.0, 0.0, -6.0]
-up = [0.0, 1.0, 0.0]
-[[keyframe]]
-origin = [0.35, 1.5, -0.2]
-target = [0.35, 0.0, -6.2]
-up = [0.0, 1.0, 0.0]
-"""
 
 
 def check_file(tmp_path, checks: str) -> Path:
-    (tmp_path / "dolly.toml").write_text(DOLLY)
+    write_long_view_dolly(tmp_path, frames=4)
     cfg = tmp_path / "shadowcheck.toml"
     cfg.write_text(f'reference = "ref"\n{checks}')
     return cfg

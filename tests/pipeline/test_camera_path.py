@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from cli_in_process import run as run_cli
+from path_files import LONG_VIEW_DOLLY, write_long_view_dolly
 from shadowcheck.catalogue import ShadowConfig
 from shadowcheck.errors import InputError
 from shadowcheck.metrics import names
@@ -28,16 +29,7 @@ ROOT = Path(__file__).resolve().parents[2]
 LONG_VIEW = str(ROOT / "scenes" / "long_view.xml")
 SIZE = (128, 96)
 
-MOVING = """frames = 8
-[[keyframe]]
-origin = [0.0, 1.5, 0.0]
-target = [0.0, 0.0, -6.0]
-up = [0.0, 1.0, 0.0]
-[[keyframe]]
-origin = [0.35, 1.55, -0.2]
-target = [0.45, 0.0, -6.2]
-up = [0.0, 1.0, 0.0]
-"""
+MOVING = str(LONG_VIEW_DOLLY)  # 8 frames of a 0.35-unit sideways dolly
 
 
 def write(tmp_path, text, name="path.toml"):
@@ -84,7 +76,7 @@ def test_frame_views_keep_the_sensor_film_and_clip_planes(tmp_path):
 
     scene = load_scene(LONG_VIEW)
     base, _ = select(scene, 0, 0, 64, 48)
-    views = read_path(write(tmp_path, MOVING)).views(scene, base)
+    views = read_path(MOVING).views(scene, base)
     assert len(views) == 8
     for v in views:
         assert (v.width, v.height, v.near, v.far, v.fov_x_deg) == (64, 48, base.near, base.far, base.fov_x_deg)
@@ -184,8 +176,8 @@ def store(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def moving(tmp_path_factory):
-    return read_path(write(tmp_path_factory.mktemp("path"), MOVING))
+def moving():
+    return read_path(MOVING)
 
 
 STATIC_CONFIGS = [
@@ -255,7 +247,7 @@ def test_snapped_sphere_fit_flickers_at_least_5x_less_than_the_tight_fit(gl_sess
 
 
 def test_compare_path_json_is_one_object_with_frames_and_path_metrics(tmp_path, store, moving):
-    p = write(tmp_path, MOVING.replace("frames = 8", "frames = 3"))
+    p = str(write_long_view_dolly(tmp_path, frames=3))
     out = tmp_path / "path.json"
     code, stdout, err = run_cli(["compare", LONG_VIEW, "--path", p, "--width", "64", "--height", "48",
                                  "--method", "pssm", "--resolution", "256", "--reference", str(store.root),

@@ -6,18 +6,9 @@ import json
 from pathlib import Path
 
 from cli_in_process import run as run_cli
+from path_files import long_view_dolly_text, write_long_view_dolly
 
 ROOT = Path(__file__).resolve().parents[2]
-DOLLY = """frames = 4
-[[keyframe]]
-origin = [0.0, 1.5, 0.0]
-target = [0.0, 0.0, -6.0]
-up = [0.0, 1.0, 0.0]
-[[keyframe]]
-origin = [0.35, 1.5, -0.2]
-target = [0.35, 0.0, -6.2]
-up = [0.0, 1.0, 0.0]
-"""
 SWEEP = f"""scenes = ["{ROOT / 'scenes' / 'long_view.xml'}"]
 width = 64
 height = 48
@@ -30,7 +21,7 @@ fit = [{{{{ cascade_fit = "tight", snap_texels = false }}}}, {{{{ cascade_fit = 
 
 
 def test_a_path_sweep_writes_one_row_per_configuration_with_the_flicker(tmp_path):
-    (tmp_path / "dolly.toml").write_text(DOLLY)
+    write_long_view_dolly(tmp_path, frames=4)
     sweep = tmp_path / "sweep.toml"
     sweep.write_text(SWEEP.format(path="dolly.toml"))
     code, _, err = run_cli(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--reference", str(tmp_path / "ref")])
@@ -56,7 +47,8 @@ def test_a_path_sweep_writes_one_row_per_configuration_with_the_flicker(tmp_path
 
 
 def test_a_path_sweep_names_a_bad_path_file(tmp_path):
-    (tmp_path / "dolly.toml").write_text(DOLLY.replace("up = [0.0, 1.0, 0.0]\n[[keyframe]]", "up = [0, 0, 0]\n[[keyframe]]"))
+    bad = long_view_dolly_text(frames=4).replace("up = [0.0, 1.0, 0.0]", "up = [0, 0, 0]", 1)  # keyframe[0]
+    (tmp_path / "dolly.toml").write_text(bad)
     sweep = tmp_path / "sweep.toml"
     sweep.write_text(SWEEP.format(path="dolly.toml"))
     code, _, err = run_cli(["sweep", str(sweep), "--out", str(tmp_path / "out")])
@@ -66,7 +58,7 @@ def test_a_path_sweep_names_a_bad_path_file(tmp_path):
 
 def test_a_path_sweep_leaves_out_lights_its_method_does_not_apply_to(tmp_path):
     """pssm along a path on a spot light is left out of the plan (counted), as [shadow] does: never a failed run."""
-    (tmp_path / "dolly.toml").write_text(DOLLY)
+    write_long_view_dolly(tmp_path, frames=4)
     sweep = tmp_path / "sweep.toml"
     text = SWEEP.format(path="dolly.toml").replace(
         f'scenes = ["{ROOT / "scenes" / "long_view.xml"}"]',
