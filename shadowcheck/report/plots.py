@@ -100,6 +100,24 @@ def _log_time_axis(ax) -> None:
     ax.xaxis.set_minor_formatter(plain)
 
 
+def _log_time_axis_if_wide(ax, pts: list[dict]) -> None:
+    """Time on x goes logarithmic when the runs' times span more than a decade."""
+    times = [p["time_ms"] for p in pts if p["time_ms"] > 0]
+    if times and max(times) / min(times) > 10:
+        _log_time_axis(ax)
+
+
+def _scatter_frame(ax, spec: dict, pts: list[dict], xlabel: str, ylabel: str, nothing: str) -> None:
+    """The scatter charts' frame: axis labels, the wrapped title, a light grid, and `nothing`
+    in the middle when no run could be drawn (an empty chart must say why it is empty)."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(_wrap(spec["title"]), fontsize=9)
+    ax.grid(True, alpha=0.3)
+    if not pts:
+        ax.text(0.5, 0.5, nothing, ha="center", va="center", transform=ax.transAxes)
+
+
 def pareto_chart(spec: dict, out_dir: Path) -> dict:
     plt = _plt()
     fig, ax = plt.subplots(figsize=FIGSIZE)
@@ -109,15 +127,8 @@ def pareto_chart(spec: dict, out_dir: Path) -> dict:
         ax.scatter([p["time_ms"] for p in mine], [p["misclassified_pct"] for p in mine], s=28, alpha=0.8,
                    color=method_colour(method), label=f"{method} ({len(mine)} runs)", zorder=3)
     _draw_front(ax, pts, spec["front"], "misclassified_pct")
-    times = [p["time_ms"] for p in pts if p["time_ms"] > 0]
-    if times and max(times) / min(times) > 10:
-        _log_time_axis(ax)
-    ax.set_xlabel(TIME_AXIS)
-    ax.set_ylabel(MISCLASSIFIED_AXIS)
-    ax.set_title(_wrap(spec["title"]), fontsize=9)
-    ax.grid(True, alpha=0.3)
-    if not pts:
-        ax.text(0.5, 0.5, "no run with a finite time and error", ha="center", va="center", transform=ax.transAxes)
+    _log_time_axis_if_wide(ax, pts)
+    _scatter_frame(ax, spec, pts, TIME_AXIS, MISCLASSIFIED_AXIS, "no run with a finite time and error")
     ax.legend(fontsize=8, loc="best")
     return _save(fig, out_dir, spec["stem"])
 
@@ -233,16 +244,9 @@ def soft_pareto_chart(spec: dict, out_dir: Path) -> dict:
     if _finite(spec.get("floor")):
         ax.axhline(spec["floor"], color="grey", ls="--", lw=1,
                    label=f"truth noise floor ({label('soft_rmse_floor')}, largest run)")
-    times = [p["time_ms"] for p in pts if p["time_ms"] > 0]
-    if times and max(times) / min(times) > 10:
-        _log_time_axis(ax)
+    _log_time_axis_if_wide(ax, pts)
     ax.set_ylim(bottom=0)
-    ax.set_xlabel(TIME_AXIS)
-    ax.set_ylabel(SOFT_RMSE_AXIS)
-    ax.set_title(_wrap(spec["title"]), fontsize=9)
-    ax.grid(True, alpha=0.3)
-    if not pts:
-        ax.text(0.5, 0.5, "no run with a finite time and error", ha="center", va="center", transform=ax.transAxes)
+    _scatter_frame(ax, spec, pts, TIME_AXIS, SOFT_RMSE_AXIS, "no run with a finite time and error")
     ax.legend(fontsize=7, loc="best")
     return _save(fig, out_dir, spec["stem"])
 
@@ -262,13 +266,9 @@ def flicker_chart(spec: dict, out_dir: Path) -> dict:
                         xytext=(4, 4), textcoords="offset points", color="#444444")
     ax.set_xlim(left=0)
     ax.set_ylim(bottom=0)
-    ax.set_xlabel(f"{label('frame_misclassified_fraction_mean')} [% of evaluated pixels]")
-    ax.set_ylabel(f"{label('flicker_toggle_rate')} [{unit('flicker_toggle_rate')}]")
-    ax.set_title(_wrap(spec["title"]), fontsize=9)
-    ax.grid(True, alpha=0.3)
-    if not pts:
-        ax.text(0.5, 0.5, "no run with a finite flicker and error", ha="center", va="center", transform=ax.transAxes)
-    else:
+    _scatter_frame(ax, spec, pts, f"{label('frame_misclassified_fraction_mean')} [% of evaluated pixels]",
+                   f"{label('flicker_toggle_rate')} [{unit('flicker_toggle_rate')}]", "no run with a finite flicker and error")
+    if pts:
         ax.legend(fontsize=7, loc="best")
     return _save(fig, out_dir, spec["stem"])
 
