@@ -60,6 +60,18 @@ def _wedge_distance(x: np.ndarray, edges: np.ndarray, light) -> np.ndarray:
     return np.maximum(0, -s) * lu + np.maximum(0, -t) * lv + np.maximum(0, 1 - s - t) * np.minimum(lu, lv)
 
 
+def _swept_planes(edges: np.ndarray, light):
+    """(E, 3) normals and (E,) offsets of the planes that hold each edge's swept surface
+    (normal . x = offset): spanned by the edge and the light's direction (directional) or
+    the line from the light to the edge (point, spot)."""
+    p0, p1 = edges[:, 0], edges[:, 1]
+    if light.kind == "directional":
+        normal = np.cross(p1 - p0, np.asarray(light.direction, np.float64))
+    else:
+        normal = np.cross(p1 - p0, p0 - np.asarray(light.position, np.float64))
+    return normal, np.einsum("ij,ij->i", normal, p0)
+
+
 def on_footprint(gbuffer, edges: np.ndarray, light, pixels) -> np.ndarray:
     """(K,) bool for (K, 2) (row, column) pixels: does a silhouette edge's swept surface pass
     between the receivers of two 4-neighbouring pixels on the same shape, one of which lies
@@ -68,11 +80,7 @@ def on_footprint(gbuffer, edges: np.ndarray, light, pixels) -> np.ndarray:
     pos = gbuffer.position.astype(np.float64)
     covered = gbuffer.shape_id >= 0
     shape = gbuffer.shape_id
-    p0, p1 = edges[:, 0], edges[:, 1]
-    if light.kind == "directional":
-        normal = np.cross(p1 - p0, np.asarray(light.direction, np.float64))
-    else:
-        normal = np.cross(p1 - p0, p0 - np.asarray(light.position, np.float64))
+    normal, offset = _swept_planes(edges, light)
     out = np.zeros(len(pixels), bool)
     for k, (r, c) in enumerate(pixels):
         for ar in range(max(r - 1, 0), min(r + 2, h)):
@@ -82,8 +90,8 @@ def on_footprint(gbuffer, edges: np.ndarray, light, pixels) -> np.ndarray:
                             or shape[ar, ac] != shape[br, bc]:  # a boundary on a surface separates its own points
                         continue
                     qa, qb = pos[ar, ac], pos[br, bc]
-                    sa = np.einsum("ij,j->i", normal, qa) - np.einsum("ij,ij->i", normal, p0)
-                    sb = np.einsum("ij,j->i", normal, qb) - np.einsum("ij,ij->i", normal, p0)
+                    sa = normal @ qa - offset
+                    sb = normal @ qb - offset
                     cross = np.nonzero(sa * sb <= 0)[0]
                     if not len(cross):
                         continue
@@ -106,12 +114,7 @@ def boundary_offsets(gbuffer, edges: np.ndarray, light, pixels) -> np.ndarray:
     pos = gbuffer.position.astype(np.float64)
     covered = gbuffer.shape_id >= 0
     shape = gbuffer.shape_id
-    p0, p1 = edges[:, 0], edges[:, 1]
-    if light.kind == "directional":
-        normal = np.cross(p1 - p0, np.asarray(light.direction, np.float64))
-    else:
-        normal = np.cross(p1 - p0, p0 - np.asarray(light.position, np.float64))
-    offset = np.einsum("ij,ij->i", normal, p0)
+    normal, offset = _swept_planes(edges, light)
     out = np.full(len(pixels), np.inf)
     for k, (r, c) in enumerate(pixels):
         if not covered[r, c]:
