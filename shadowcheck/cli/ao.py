@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import click
 
-from shadowcheck.cli.common import force_option, load, schema_options, scene_arg, view_options, warn
-from shadowcheck.files import check_out_folder, check_output_paths
+from shadowcheck.cli.common import (check_run_outputs, finish_run, load, run_output_options, schema_options, scene_arg,
+                                    view_options)
 from shadowcheck.pipeline.ao import run_ao
-from shadowcheck.pipeline.outputs import write_outputs
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.shadow import select
 from shadowcheck.report import render_run_page
@@ -38,25 +37,16 @@ def _print_record(record: dict) -> None:
 @view_options
 @schema_options(AO_RUN_OPTIONS)
 @schema_options(TIMING_OPTIONS)
-@click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None, help="Write the result object here.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="Write ao_truth.png, ao_raster.png, ao_diff.png, result.json and a report page here.")
-@force_option
+@run_output_options("Write ao_truth.png, ao_raster.png, ao_diff.png, result.json and a report page here.")
 def ao(scene, sensor, width, height, method, radius, samples, truth_samples, seed, bias, blur, blur_depth_sigma,
        timing_frames, json_path, out_dir, force, no_cache, reference_dir):
     """Compare screen-space AO of one view with the ray-traced AO truth."""
     ssao, truth, _ = ao_run_configs(dict(method=method, radius=radius, samples=samples, bias=bias, blur=blur,
                                          blur_depth_sigma=blur_depth_sigma, truth_samples=truth_samples, seed=seed))
-    check_output_paths(json_path, out_dir)
-    check_out_folder(out_dir, force=force)
+    check_run_outputs(json_path, out_dir, force)
     sc = load(scene)
     view, _ = select(sc, sensor, None, width, height)
     run = run_ao(sc, view, ssao, truth, sensor=sensor, store=ReferenceStore(reference_dir), use_cache=not no_cache,
                  timing_frames=timing_frames)
-    for message in run.warnings:
-        warn(message)
-    _print_record(run.record)
-    written = write_outputs(run, json_path=json_path, out_dir=out_dir, force=force, command="ao", page=render_run_page)
-    if out_dir:
-        click.echo(f"wrote {len(written)} files to {out_dir} (open {written[-1]})")
+    finish_run(run, _print_record, command="ao", json_path=json_path, out_dir=out_dir, force=force, page=render_run_page)
     return 0

@@ -141,3 +141,38 @@ def warn(message):
     """A one-line warning, printed when the command has finished (not when it fails)."""
     if message:
         pending_warnings.append(str(message).replace("\n", " "))
+
+
+# ---------------------------------------------- the outputs of the single-run commands (compare, score, ao)
+
+
+def run_output_options(out_help: str = "Write PNGs, result.json and a report page here."):
+    """--json, --out (what the folder holds: out_help) and --force of a single-run command."""
+    def add(f):
+        f = force_option(f)
+        f = click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None, help=out_help)(f)
+        return click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None,
+                            help="Write the result object here.")(f)
+    return add
+
+
+def check_run_outputs(json_path, out_dir, force: bool) -> None:
+    """Refuse unusable --json / --out before anything is traced (exit 2, nothing written)."""
+    from shadowcheck.files import check_out_folder, check_output_paths
+
+    check_output_paths(json_path, out_dir)
+    check_out_folder(out_dir, force=force)
+
+
+def finish_run(run, print_summary, *, command: str, json_path, out_dir, force: bool, page=None) -> None:
+    """The end of a single-run command: the run's warnings queued, print_summary(record),
+    then --out and --json written (`pipeline.outputs.write_outputs`) and the folder named,
+    with the page to open when page (folder, record) -> Path wrote one."""
+    from shadowcheck.pipeline.outputs import write_outputs
+
+    for message in run.warnings:
+        warn(message)
+    print_summary(run.record)
+    written = write_outputs(run, json_path=json_path, out_dir=out_dir, force=force, command=command, page=page)
+    if out_dir:
+        click.echo(f"wrote {len(written)} files to {out_dir}" + (f" (open {written[-1]})" if page else ""))

@@ -12,12 +12,10 @@ from __future__ import annotations
 import click
 
 from shadowcheck.catalogue import require_applicable
-from shadowcheck.cli.common import (config_from, force_option, light_option, load, scene_arg, schema_options,
-                                    shadow_options, view_options, warn)
+from shadowcheck.cli.common import (check_run_outputs, config_from, finish_run, light_option, load, run_output_options,
+                                    scene_arg, schema_options, shadow_options, view_options, warn)
 from shadowcheck.console import print_compare
-from shadowcheck.files import check_out_folder, check_output_paths
 from shadowcheck.model.options import TIMING_OPTIONS, AreaTruthConfig
-from shadowcheck.pipeline.outputs import write_outputs
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.shadow import (AREA_EXTRA_OPTIONS, raster_light, require_proxy_applicable, run_shadow,
                                          select)
@@ -31,10 +29,7 @@ from shadowcheck.report import render_run_page
 @shadow_options
 @schema_options(AREA_EXTRA_OPTIONS)
 @schema_options(TIMING_OPTIONS)
-@click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None, help="Write the result object here.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="Write PNGs, result.json and a report page here.")
-@force_option
+@run_output_options()
 @click.option("--path", "path_file", type=click.Path(dir_okay=False), default=None,
               help="Camera path file (TOML: frames, [[keyframe]] origin/target/up/fov): score every frame and the "
                    "flicker at fixed world points (docs/paths.md).")
@@ -48,8 +43,7 @@ def compare(scene, sensor, width, height, no_cache, reference_dir, light_index, 
     AREA_EXTRA_OPTIONS.validate(area_values)
     truth_config = AreaTruthConfig(light_samples=light_samples, light_seed=light_seed,
                                    light_target_stderr=light_target_stderr)
-    check_output_paths(json_path, out_dir)
-    check_out_folder(out_dir, force=force)
+    check_run_outputs(json_path, out_dir, force)
     sc = load(scene)
     view, light = select(sc, sensor, light_index, width, height)
     if path_file is not None:  # issue 19: a camera path (cli/compare_path.py)
@@ -68,10 +62,4 @@ def compare(scene, sensor, width, height, no_cache, reference_dir, light_index, 
     run = run_shadow(sc, view, light, config, sensor=sensor, store=ReferenceStore(reference_dir),
                      use_cache=not no_cache, light_model=light_model, area_truth_config=truth_config,
                      timing_frames=timing_frames)
-    for message in run.warnings:
-        warn(message)
-    print_compare(run.record)
-    written = write_outputs(run, json_path=json_path, out_dir=out_dir, force=force, command="compare",
-                            page=render_run_page)
-    if out_dir:
-        click.echo(f"wrote {len(written)} files to {out_dir} (open {written[-1]})")
+    finish_run(run, print_compare, command="compare", json_path=json_path, out_dir=out_dir, force=force, page=render_run_page)

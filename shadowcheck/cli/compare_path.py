@@ -3,13 +3,10 @@ frame scored, and the technique's flicker at fixed world points (`pipeline.path`
 
 from __future__ import annotations
 
-import click
-
 from shadowcheck.catalogue import require_applicable
-from shadowcheck.cli.common import warn
+from shadowcheck.cli.common import finish_run
 from shadowcheck.console import _fmt, make_console
 from shadowcheck.metrics import names as metric_names
-from shadowcheck.pipeline.outputs import write_outputs
 from shadowcheck.pipeline.path import run_path
 from shadowcheck.pipeline.path_file import read_path
 from shadowcheck.pipeline.reference_store import ReferenceStore
@@ -24,12 +21,7 @@ def compare_path(scene, view, light, config, path_file, *, sensor, reference_dir
         require_applicable(config.method, light, "--method")  # as the flag spells it, before anything is traced
     run = run_path(scene, view, light, config, path, sensor=sensor, store=ReferenceStore(reference_dir),
                    use_cache=not no_cache, keep_frames=out_dir is not None)
-    for message in run.warnings:
-        warn(message)
-    print_path(run.record)
-    written = write_outputs(run, json_path=json_path, out_dir=out_dir, force=force, command="compare --path")
-    if out_dir:
-        click.echo(f"wrote {len(written)} files to {out_dir}")
+    finish_run(run, print_path, command="compare --path", json_path=json_path, out_dir=out_dir, force=force)
 
 
 #: The path metrics the command prints, one row each (labels and units from the metric table).

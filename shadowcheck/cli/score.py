@@ -6,17 +6,16 @@ from __future__ import annotations
 
 import click
 
-from shadowcheck.cli.common import force_option, light_option, load, scene_arg, schema_options, view_options, warn
+from shadowcheck.cli.common import (check_run_outputs, finish_run, light_option, load, run_output_options, scene_arg,
+                                    schema_options, view_options)
 from rich.table import Table
 
 from shadowcheck.console import COMPARE_METRICS, SOFT_COMPARE_METRICS, make_console
 from shadowcheck.metrics import names as metric_names
-from shadowcheck.files import check_out_folder, check_output_paths
 from shadowcheck.metrics.registration import DEPTH_CONVENTIONS, DEPTH_KINDS
 from shadowcheck.metrics.tolerances import LIT_THRESHOLD
 from shadowcheck.model.options import AO_TRUTH_OPTIONS, AREA_TRUTH_OPTIONS, TRUTH_COMMAND_AO_FLAGS, AOTruthConfig, \
     AreaTruthConfig
-from shadowcheck.pipeline.outputs import write_outputs
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.score import EngineInputs, run_score
 from shadowcheck.pipeline.shadow import select
@@ -103,10 +102,7 @@ def print_score(record: dict) -> None:
 @schema_options(AO_TRUTH_OPTIONS, rename=TRUTH_COMMAND_AO_FLAGS,
                 dest={"radius": "ao_radius", "samples": "ao_samples", "seed": "ao_seed"})
 @schema_options(AREA_TRUTH_OPTIONS)
-@click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None, help="Write the result object here.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="Write PNGs, result.json and a report page here.")
-@force_option
+@run_output_options()
 def score(scene, sensor, width, height, no_cache, reference_dir, light_index, image, channel, invert, flip_y, threshold,
           depth, depth_kind, depth_convention, depth_channel, ao_path, ao_channel, ao_radius, ao_samples, ao_seed,
           light_samples, light_seed, light_target_stderr, json_path, out_dir, force):
@@ -116,17 +112,10 @@ def score(scene, sensor, width, height, no_cache, reference_dir, light_index, im
                           ao=ao_path, ao_channel=ao_channel)
     area = AreaTruthConfig(light_samples=light_samples, light_seed=light_seed, light_target_stderr=light_target_stderr)
     ao_config = AOTruthConfig(radius=ao_radius, samples=ao_samples, seed=ao_seed)
-    check_output_paths(json_path, out_dir)
-    check_out_folder(out_dir, force=force)
+    check_run_outputs(json_path, out_dir, force)
     sc = load(scene)
     view, light = select(sc, sensor, light_index, width, height)
     run = run_score(sc, view, light, inputs, sensor=sensor, store=ReferenceStore(reference_dir),
                     use_cache=not no_cache, area_truth_config=area, ao_config=ao_config)
-    for message in run.warnings:
-        warn(message)
-    print_score(run.record)
-    written = write_outputs(run, json_path=json_path, out_dir=out_dir, force=force, command="score",
-                            page=render_run_page)
-    if out_dir:
-        click.echo(f"wrote {len(written)} files to {out_dir} (open {written[-1]})")
+    finish_run(run, print_score, command="score", json_path=json_path, out_dir=out_dir, force=force, page=render_run_page)
     return 0
