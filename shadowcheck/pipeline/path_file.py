@@ -26,12 +26,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from pathlib import Path
-
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
 
 import numpy as np
 
@@ -39,6 +33,7 @@ from shadowcheck.errors import InputError
 from shadowcheck.files import display_path
 from shadowcheck.model.camera import mitsuba_look_at
 from shadowcheck.model.scene import Scene, View
+from shadowcheck.toml_input import read_toml
 
 #: Most frames one path may have (every frame is a truth entry and a raster).
 MAX_PATH_FRAMES = 100_000
@@ -173,14 +168,7 @@ def _frames_of(keys: list[Keyframe], frames: int, where: str) -> tuple[int, ...]
 def read_path(path) -> CameraPath:
     """The camera path in the TOML file `path`; InputError "FILE: field: why" when it is bad."""
     where = display_path(path)
-    try:
-        data = tomllib.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise InputError(f"{where}: no such path file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{where}: cannot read the path file ({getattr(exc, 'strerror', None) or exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{where}: not valid TOML ({exc})") from None
+    data = read_toml(path, where, "path")
     unknown = [k for k in data if k not in TOP_LEVEL_KEYS]
     if unknown:
         raise InputError(f"{where}: unknown key(s) {', '.join(unknown)} (known: frames, [[keyframe]])")

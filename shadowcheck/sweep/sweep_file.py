@@ -9,16 +9,12 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
-
 from shadowcheck.errors import InputError
 from shadowcheck.files import display_path
 from shadowcheck.model.options import VIEW_OPTIONS
 from shadowcheck.model.scene_params import NO_PARAMS, SceneParams, from_toml, merged
 from shadowcheck.sweep.run_kinds import available_kinds
+from shadowcheck.toml_input import read_toml
 
 TOP_LEVEL_KEYS = ("name", "description", "scenes", "sensors", "lights", "width", "height", "defines", "search_path")
 SCENE_KEYS = ("path", "sensors", "lights", "defines", "search_path")
@@ -67,14 +63,7 @@ def load_sweep(path) -> Sweep:
     """Parse and validate a sweep TOML file (format: docs/sweeps.md)."""
     path = Path(path)
     where = display_path(path.absolute())
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{where}: no such sweep file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{where}: unreadable ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{where}: malformed TOML ({exc})") from None
+    data = read_toml(path, where, "sweep")
     return parse_sweep(data, where=where, base=path.absolute().parent)
 
 

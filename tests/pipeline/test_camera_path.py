@@ -99,7 +99,7 @@ BAD_PATHS = [
     ("frames = 3\n[[keyframe]]\norigin=[0,0,0]\ntarget=[0,0,1]\nup=[0,1,0]\n"
      "[[keyframe]]\norigin=[0,0,0]\ntarget=[0,0,1]\nup=[0,1,0]\nframe=1\n", "keyframe[1].frame"),
     ("frames = 3\ncamera = 1\n", "unknown key(s) camera"),
-    ("frames = [", "not valid TOML"),
+    ("frames = [", "malformed TOML"),
 ]
 
 
