@@ -7,19 +7,11 @@ uniform vec4 u_clip;       // scene-frame plane: casters with dot(u_clip, (p, 1)
 in vec3 in_position;
 in int in_shape;
 flat out int v_shape;
-#ifdef CUTOUT
-in vec2 in_uv;       // the cut-out's texture coordinate (raster/cutouts.py)
-in int in_cut;       // its slot, -1: opaque
-out vec2 v_uv;
-flat out int v_cut;
-#endif
+#pragma include "cutout_vertex.glsl"
 
 void main() {
     v_shape = in_shape;
-#ifdef CUTOUT
-    v_uv = in_uv;
-    v_cut = in_cut;
-#endif
+    pass_cutout();
     gl_Position = u_view_proj * vec4(in_position, 1.0);
     gl_ClipDistance[0] = dot(u_clip, vec4(in_position, 1.0));
 }

@@ -9,18 +9,10 @@ in int in_shape;
 out vec3 v_position;
 flat out vec3 v_normal;
 flat out int v_shape;
-#ifdef CUTOUT
-in vec2 in_uv;       // the cut-out's texture coordinate (raster/cutouts.py)
-in int in_cut;       // its slot, -1: opaque
-out vec2 v_uv;
-flat out int v_cut;
-#endif
+#pragma include "cutout_vertex.glsl"
 
 void main() {
-#ifdef CUTOUT
-    v_uv = in_uv;
-    v_cut = in_cut;
-#endif
+    pass_cutout();
     v_position = in_position;
     v_normal = in_normal;
     v_shape = in_shape;
