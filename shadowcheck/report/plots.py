@@ -107,6 +107,16 @@ def _log_time_axis_if_wide(ax, pts: list[dict]) -> None:
         _log_time_axis(ax)
 
 
+def _scatter_groups(ax, pts: list[dict], key: str, x: str, y: str, colour, *, size: float = 28, alpha: float = 0.8,
+                    marker=lambda name: "o") -> None:
+    """One scatter per value of p[key] (sorted: a stable legend), coloured by colour(value),
+    labelled with its number of runs."""
+    for name in sorted({p[key] for p in pts}):
+        mine = [p for p in pts if p[key] == name]
+        ax.scatter([p[x] for p in mine], [p[y] for p in mine], s=size, alpha=alpha, color=colour(name),
+                   marker=marker(name), label=f"{name} ({len(mine)} runs)", zorder=3)
+
+
 def _scatter_frame(ax, spec: dict, pts: list[dict], xlabel: str, ylabel: str, nothing: str) -> None:
     """The scatter charts' frame: axis labels, the wrapped title, a light grid, and `nothing`
     in the middle when no run could be drawn (an empty chart must say why it is empty)."""
@@ -122,10 +132,7 @@ def pareto_chart(spec: dict, out_dir: Path) -> dict:
     plt = _plt()
     fig, ax = plt.subplots(figsize=FIGSIZE)
     pts = [p for p in spec["points"] if _finite(p["time_ms"], p["misclassified_pct"])]
-    for method in sorted({p["method"] for p in pts}):
-        mine = [p for p in pts if p["method"] == method]
-        ax.scatter([p["time_ms"] for p in mine], [p["misclassified_pct"] for p in mine], s=28, alpha=0.8,
-                   color=method_colour(method), label=f"{method} ({len(mine)} runs)", zorder=3)
+    _scatter_groups(ax, pts, "method", "time_ms", "misclassified_pct", method_colour)
     _draw_front(ax, pts, spec["front"], "misclassified_pct")
     _log_time_axis_if_wide(ax, pts)
     _scatter_frame(ax, spec, pts, TIME_AXIS, MISCLASSIFIED_AXIS, "no run with a finite time and error")
@@ -235,11 +242,8 @@ def soft_pareto_chart(spec: dict, out_dir: Path) -> dict:
     plt = _plt()
     fig, ax = plt.subplots(figsize=FIGSIZE)
     pts = [p for p in spec["points"] if _finite(p["time_ms"], p["rmse"])]
-    for name in sorted({p["technique"] for p in pts}):
-        mine = [p for p in pts if p["technique"] == name]
-        ax.scatter([p["time_ms"] for p in mine], [p["rmse"] for p in mine], s=28, alpha=0.8,
-                   color=technique_colour(name), marker="s" if "centroid" in name else "o",
-                   label=f"{name} ({len(mine)} runs)", zorder=3)
+    _scatter_groups(ax, pts, "technique", "time_ms", "rmse", technique_colour,
+                    marker=lambda name: "s" if "centroid" in name else "o")
     _draw_front(ax, pts, spec["front"], "rmse")
     if _finite(spec.get("floor")):
         ax.axhline(spec["floor"], color="grey", ls="--", lw=1,
@@ -257,13 +261,10 @@ def flicker_chart(spec: dict, out_dir: Path) -> dict:
     plt = _plt()
     fig, ax = plt.subplots(figsize=FIGSIZE)
     pts = [p for p in spec["points"] if _finite(p["misclassified_pct"], p["toggle_rate"])]
-    for method in sorted({p["method"] for p in pts}):
-        mine = [p for p in pts if p["method"] == method]
-        ax.scatter([p["misclassified_pct"] for p in mine], [p["toggle_rate"] for p in mine], s=30, alpha=0.85,
-                   color=method_colour(method), label=f"{method} ({len(mine)} runs)", zorder=3)
-        for p in mine:  # which configuration each point is
-            ax.annotate(_wrap(p.get("label", ""), 40), (p["misclassified_pct"], p["toggle_rate"]), fontsize=6,
-                        xytext=(4, 4), textcoords="offset points", color="#444444")
+    _scatter_groups(ax, pts, "method", "misclassified_pct", "toggle_rate", method_colour, size=30, alpha=0.85)
+    for p in pts:  # which configuration each point is
+        ax.annotate(_wrap(p.get("label", ""), 40), (p["misclassified_pct"], p["toggle_rate"]), fontsize=6,
+                    xytext=(4, 4), textcoords="offset points", color="#444444")
     ax.set_xlim(left=0)
     ax.set_ylim(bottom=0)
     _scatter_frame(ax, spec, pts, f"{label('frame_misclassified_fraction_mean')} [% of evaluated pixels]",
