@@ -157,24 +157,27 @@ class RasterScene:
         vertices["position"] = positions
         vertices["shape"] = shape_ids
         data = vertices.tobytes()
-        if self._scratch is None or self._scratch.size < len(data):
-            self.gl.release(*self._scratch_vaos.values(), self._scratch)
-            self._scratch_vaos.clear()
-            self._scratch = self.gl.track(self.gl.ctx.buffer(reserve=max(len(data), 4096)))
+        self._scratch = self._scratch_holding(self._scratch, len(data))
         self._scratch.write(data)
         buffers = [(self._scratch, "3f 12x 1i", "in_position", "in_shape")]
         if self.cutouts is not None:
             cut = cut_vertices.tobytes()
-            if self._cut_scratch is None or self._cut_scratch.size < len(cut):
-                self.gl.release(*self._scratch_vaos.values(), self._cut_scratch)
-                self._scratch_vaos.clear()
-                self._cut_scratch = self.gl.track(self.gl.ctx.buffer(reserve=max(len(cut), 4096)))
+            self._cut_scratch = self._scratch_holding(self._cut_scratch, len(cut))
             self._cut_scratch.write(cut)
             buffers.append((self._cut_scratch, "2f 1i", "in_uv", "in_cut"))
         key = id(program)
         if key not in self._scratch_vaos:
             self._scratch_vaos[key] = self.gl.track(self.gl.ctx.vertex_array(program, buffers))
         return self._scratch_vaos[key]
+
+    def _scratch_holding(self, buffer, nbytes: int):
+        """`buffer` when it holds nbytes; else a larger one, the old buffer and every scratch
+        VAO (they bind it) released."""
+        if buffer is not None and buffer.size >= nbytes:
+            return buffer
+        self.gl.release(*self._scratch_vaos.values(), buffer)
+        self._scratch_vaos.clear()
+        return self.gl.track(self.gl.ctx.buffer(reserve=max(nbytes, 4096)))
 
     # --- passes --------------------------------------------------------------------------
 
