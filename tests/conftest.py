@@ -27,3 +27,18 @@ def gl(gl_session):
     assert gl_session.ctx.error == "GL_NO_ERROR", "the test left a GL error"
     leaked = [obj for obj in gl_session.live() if id(obj) not in before]
     assert not leaked, f"GL objects not released: {leaked}"
+
+
+@pytest.fixture(autouse=True)
+def _bundled_store_untouched():
+    """No test writes into the project's own reference store (reference/): a test's
+    truth goes to its tmp_path (`--reference`), or it would leave stray entries that a
+    later `check` or a commit picks up."""
+    from pathlib import Path
+
+    store = Path(__file__).resolve().parent.parent / "reference"
+    before = set(store.iterdir()) if store.is_dir() else set()
+    yield
+    after = set(store.iterdir()) if store.is_dir() else set()
+    new = sorted(p.name for p in after - before)
+    assert not new, f"the test wrote into the bundled reference store: {new}"

@@ -186,7 +186,7 @@ def perturbed(spot_run, tmp_path_factory):
 
 def score_cli(mask, depth, *extra):
     return run(["score", str(SPOT), "--width", str(SIZE[0]), "--height", str(SIZE[1]), "--image", str(mask),
-                "--depth", str(depth), "--no-cache", *extra])
+                "--depth", str(depth), "--no-cache", "--reference", str(mask.parent / "ref"), *extra])
 
 
 @pytest.mark.parametrize("name, cause", [("half_pixel", "off by half a pixel (+0.5, +0)"),
@@ -267,7 +267,7 @@ def test_bad_images_exit_2_with_one_line(tmp_path, name):
     make(path)
     out = tmp_path / "out"
     code, _, err = run(["score", str(SPOT), "--width", "96", "--height", "72", "--image", str(path), "--out", str(out),
-                        "--no-cache"])
+                        "--no-cache", "--reference", str(tmp_path / "ref")])
     lines = [line for line in err.splitlines() if line.strip()]
     assert code == 2 and len(lines) == 1, err
     assert str(path) in lines[0] and fragment in lines[0], lines[0]
