@@ -80,7 +80,7 @@ def print_compare(record: dict, console: Console | None = None) -> None:
         ("alignment mismatch", f"{a['mismatched_pixels']} px ({a['mismatch_fraction']:.2e})",
          f"pixels ({metric_names.unit('alignment.mismatch_fraction')})"),
         ("truth time", f"{t['truth_s']:.3f} s" + (" (from reference store)" if t["truth_cached"] else ""), ""),
-        ("raster time", f"{t['raster_s'] * 1e3:.2f} ms ({t['timer']})", ""),
+        ("raster time", raster_time(t), ""),
         ("device", t["device"], ""),
     ]
     for name, value, unit in rows:
@@ -121,9 +121,18 @@ def print_soft_compare(record: dict, console: Console | None = None) -> None:
         ("alignment mismatch", f"{a['mismatched_pixels']} px ({a['mismatch_fraction']:.2e})", "",
          f"pixels ({metric_names.unit('alignment.mismatch_fraction')})"),
         ("truth time", f"{t['truth_s']:.3f} s" + (" (from reference store)" if t["truth_cached"] else ""), "", ""),
-        ("raster time", f"{t['raster_s'] * 1e3:.2f} ms ({t['timer']})", "", ""),
+        ("raster time", raster_time(t), "", ""),
         ("device", t["device"], "", ""),
     ]
     for row in rows:
         table.add_row(*(_fmt(x) for x in row))
     console.print(table)
+
+
+def raster_time(t: dict) -> str:
+    """A record's raster time as the summary shows it: the median over its timed frames,
+    with their range (pipeline/frames.py), and the timer that measured it."""
+    text = f"{t['raster_s'] * 1e3:.2f} ms"
+    if t.get("frames", 1) > 1 and t.get("raster_s_min") is not None and t.get("raster_s_max") is not None:
+        text += f", median of {t['frames']} frames ({t['raster_s_min'] * 1e3:.2f}-{t['raster_s_max'] * 1e3:.2f})"
+    return f"{text} ({t['timer']})"

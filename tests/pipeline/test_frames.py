@@ -73,3 +73,11 @@ def test_records_carry_ordered_frame_timings(gl_session):
             assert timing["raster_passes_min"][name] <= median <= timing["raster_passes_max"][name]
         # each frame's total is at least the sum of the per-pass minima
         assert timing["raster_s_min"] >= sum(timing["raster_passes_min"].values()) * (1 - 1e-12)
+
+
+def test_the_summary_shows_the_median_with_its_range():
+    from shadowcheck.console import raster_time
+
+    timed = {"raster_s": 0.05, "raster_s_min": 0.04, "raster_s_max": 0.0625, "frames": 5, "timer": "wall clock"}
+    assert raster_time(timed) == "50.00 ms, median of 5 frames (40.00-62.50) (wall clock)"
+    assert raster_time({**timed, "frames": 1}) == "50.00 ms (wall clock)"  # one frame has no range to show
