@@ -8,7 +8,7 @@ meshes, transforms). We then keep only what both renderers need, as numpy:
   buffers; analytic sphere/disk/cylinder as the unit tessellation of
   `shadowcheck.model.tessellate` transformed by the shape's ``to_world`` in float64
   (their ``to_world`` already includes centre/radius/p0/p1);
-- sensors: perspective and orthographic -> `View`;
+- sensors: perspective and orthographic -> `View` (a thinlens as its pinhole, a note);
 - emitters: point, spot, directional -> `Light`; an `<emitter type="area">` inside a
   shape -> an area `Light` whose `AreaEmitter` is exactly that shape's triangles (the
   shape stays geometry, shape id and all), one-sided like Mitsuba's: each triangle
@@ -157,7 +157,8 @@ def load_scene_with_report(source, *, name: str | None = None,
         release_memory()
     if message is not None:
         raise InputError(message)
-    report = LoadReport(report.dropped_degenerate, report.files, time.perf_counter() - t0, report.unused_defines)
+    report = LoadReport(report.dropped_degenerate, report.files, time.perf_counter() - t0, report.unused_defines,
+                        report.notes)
     return scene, report
 
 
@@ -245,6 +246,7 @@ class _Loader:
         self.mi = mi
         self.params = params
         self.unused_defines: tuple[str, ...] = ()
+        self.notes: list[str] = []  # LoadReport.notes: what was loaded other than the file says
         self.tree = scene_tree.TreeEdits()
         if isinstance(source, dict):
             self.is_dict = True
@@ -407,6 +409,7 @@ class _Loader:
             self.mitsuba_error(exc, "load")
         if self.state.nodes[0].type == mi.ObjectType.Scene:  # what a shadow validator loads (truth/scene_tree.py)
             scene_tree.keep_visibility_only(mi, self.state, self.tree)
+            self._note_pinholes()
             scene_tree.flatten_instances(mi, self.state, self.tree, self.where)
         self._check_nodes(digest)
         from shadowcheck.truth import mask  # alpha-tested shapes, found while references are node indices
@@ -423,6 +426,16 @@ class _Loader:
         finally:
             obj = None  # noqa: F841
             self.state = None
+
+    def _note_pinholes(self):
+        for i, was in sorted(self.tree.stubbed.items()):
+            if was in scene_tree.PINHOLE_OF:
+                node = self.state.nodes[i]
+                what = f" '{node.props.id()}'" if node.props.id() else ""
+                self.notes.append(
+                    f"{self.where(node)}: sensor{what} is a {was} camera: loaded as its pinhole "
+                    f"({scene_tree.PINHOLE_OF[was]}: same fov, clip planes and to_world); its aperture "
+                    f"({', '.join(scene_tree.LENS_ONLY_KEYS)}) is ignored: each pixel's centre ray is compared")
 
     @staticmethod
     def _check_well_formed(data: bytes, label: str):
@@ -620,7 +633,7 @@ class _Loader:
             content_hash=hash_with_cutouts(content_hash, meshes),  # the holes are content too
             params=self.params,
         )
-        return scene, LoadReport(tuple(dropped), tuple(self.hashed_files), 0.0, self.unused_defines)
+        return scene, LoadReport(tuple(dropped), tuple(self.hashed_files), 0.0, self.unused_defines, tuple(self.notes))
 
     def _pair_slots(self, mscene) -> list:
         """Per shape id (`TreeEdits.slots`), the Mitsuba shape (None for an instance); group

@@ -8,7 +8,8 @@ Mitsuba parses the file (includes, defaults, `$param` substitution, `<ref>`s res
   filters, media, phase functions, volumes, and every BSDF and texture that does not change
   what a ray hits are replaced by stubs (a `diffuse` BSDF, a `uniform` texture, ...) that
   need no file. Kept: shapes, sensors (their film reduced to an `hdrfilm` of the same size
-  and crop), emitters with their children, except the ignored ones (constant, envmap:
+  and crop; a `thinlens` becomes the `perspective` of its fov, clips and to_world, its
+  aperture dropped), emitters with their children, except the ignored ones (constant, envmap:
   a `constant` stub, so a missing environment map no longer stops the load); a `mask` BSDF
   with its `opacity` texture (and any BSDF wrapping a mask, e.g. `twosided`), whose nested
   non-mask BSDF is a stub; a `projector` emitter's `irradiance` texture (its aspect ratio).
@@ -37,6 +38,9 @@ IGNORED_EMITTER_PLUGINS = ("constant", "envmap")
 #: Emitters whose textures change what is lit and where (kept with their children).
 TEXTURED_EMITTERS = ("projector",)
 MEMBER_PREFIX = "__shadowcheck_member_"
+#: Lens cameras loaded as the pinhole camera of the same parameters, without these keys.
+PINHOLE_OF = {"thinlens": "perspective"}
+LENS_ONLY_KEYS = ("aperture_radius", "focus_distance")
 
 
 @dataclass
@@ -124,6 +128,15 @@ def keep_visibility_only(mi, state, edits: TreeEdits) -> None:
             _stub(mi, state, i, "uniform", edits, {"value": 0.5})
         elif t == "Emitter" and plugin[i] in IGNORED_EMITTER_PLUGINS:
             _stub(mi, state, i, "constant", edits)
+        elif t == "Sensor" and plugin[i] in PINHOLE_OF:
+            # a lens camera is its pinhole: each pixel's centre ray, which a shadow validator
+            # compares, is the pinhole's; the aperture only blurs (a loader note says so)
+            props = nodes[i].props
+            for key in LENS_ONLY_KEYS:
+                if key in props:
+                    del props[key]
+            edits.stubbed.setdefault(i, plugin[i])
+            props.set_plugin_name(PINHOLE_OF[plugin[i]])
         elif t == "Emitter" and plugin[i] == "spot":
             # a spot's `texture` (its projected pattern) must be spatially varying: a uniform stub is
             # refused, so the reference goes (the light's cone, not its pattern, decides visibility)

@@ -86,7 +86,8 @@ SCENES = {
     "emitter_area_curve": (scene_xml(shapes=GROUND + '<shape type="bsplinecurve" id="hair"><string name="filename" '
                                      'value="c.txt"/><emitter type="area"/></shape>'), {"c.txt": b"0 0 0 1\n"},
                            ["emitter_area_curve.xml", "area emitter on shape 'hair' of unsupported type 'bsplinecurve'"]),
-    "sensor_thinlens": (scene_xml(sensor="thinlens"), {}, ["sensor_thinlens.xml", "unsupported type 'thinlens'", "perspective, orthographic"]),
+    "sensor_radiancemeter": (scene_xml(sensor="radiancemeter"), {}, ["sensor_radiancemeter.xml", "unsupported type 'radiancemeter'",
+                                                                   "perspective, orthographic"]),
     "no_light": (scene_xml(emitter='<emitter type="constant"/>'), {}, ["no_light.xml", "no shadow-casting light (has: constant)", "`shadowcheck ao`"]),
     "film_zero": (scene_xml(film=(0, 24)), {}, ["film_zero.xml", "film width 0"]),
     "film_huge": (scene_xml(film=(32, 100000)), {}, ["film_huge.xml", "film height 100000"]),

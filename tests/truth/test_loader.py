@@ -326,7 +326,7 @@ def test_unsupported_shape(tmp_path, body, what):
     assert f"unsupported type '{what}'" in msg and "supported: ply, obj, serialized" in msg
 
 
-@pytest.mark.parametrize("sensor", ["thinlens", "radiancemeter"])
+@pytest.mark.parametrize("sensor", ["radiancemeter", "irradiancemeter"])
 def test_unsupported_sensor(tmp_path, sensor):
     msg = _error(tmp_path, f'<shape type="sphere"/><sensor type="{sensor}"/>')
     assert f"'{sensor}'" in msg and "supported: perspective, orthographic" in msg

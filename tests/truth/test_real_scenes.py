@@ -411,3 +411,32 @@ def test_a_dict_with_a_ready_made_mitsuba_mesh_keeps_its_place():
     scene = load_scene({"type": "scene", "ball": {"type": "sphere"}, "tri": mesh, "cam": {"type": "perspective"}})
     assert [(m.shape_id, m.name, m.source, len(m.faces)) for m in scene.meshes][1] == (1, "tri", "mesh", 1)
     assert scene.meshes[0].source == "sphere"
+
+
+def _camera_xml(tmp_path, sensor, name):
+    path = Path(_scene_xml(tmp_path, '<shape type="sphere"/>', name=name))
+    path.write_text(path.read_text().replace(
+        '<sensor type="perspective">',
+        f'<sensor type="{sensor}" id="cam"><float name="fov" value="38"/><string name="fov_axis" value="y"/>'
+        '<float name="near_clip" value="0.25"/><float name="far_clip" value="40"/>'
+        + ('<float name="aperture_radius" value="0.2"/><float name="focus_distance" value="3"/>'
+           if sensor == "thinlens" else "")))
+    return str(path)
+
+
+def test_thinlens_loads_as_its_pinhole_with_one_warning(tmp_path):
+    """A thinlens camera is the perspective camera of the same fov, fov_axis, clips and
+    to_world (each pixel's centre ray is what is compared): the View is exactly that of the
+    same scene with `perspective`, and one note says the aperture is ignored."""
+    lens, lens_report = load_scene_with_report(_camera_xml(tmp_path, "thinlens", "lens.xml"), name="lens.xml")
+    pin, pin_report = load_scene_with_report(_camera_xml(tmp_path, "perspective", "pin.xml"), name="pin.xml")
+    a, b = lens.views[0], pin.views[0]
+    assert (a.name, a.kind, a.width, a.height) == (b.name, "perspective", 32, 24)
+    assert (a.near, a.far, a.fov_x_deg, a.principal_point) == (b.near, b.far, b.fov_x_deg, b.principal_point)
+    np.testing.assert_array_equal(a.to_world, b.to_world)
+    # fov 38 deg along y on a 32x24 film: tan(x/2) = tan(19 deg) * 32/24 (hand-computed)
+    assert a.fov_x_deg == pytest.approx(2 * np.degrees(np.arctan(np.tan(np.radians(19)) * 32 / 24)), abs=1e-4)
+    assert pin_report.notes == ()
+    assert len(lens_report.notes) == 1
+    note = lens_report.notes[0]
+    assert note.startswith("lens.xml (line 1") and "thinlens" in note and "aperture" in note and "\n" not in note
