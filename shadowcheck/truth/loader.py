@@ -13,7 +13,8 @@ meshes, transforms). We then keep only what both renderers need, as numpy:
   shape -> an area `Light` whose `AreaEmitter` is exactly that shape's triangles (the
   shape stays geometry, shape id and all), one-sided like Mitsuba's: each triangle
   emits on the side of Mitsuba's own (shading) normal there, which `flip_normals`
-  turns (`_emitting_sides`); constant / envmap -> `Scene.ignored_emitters`. Lights
+  turns (`_emitting_sides`); constant / envmap -> `Scene.ignored_emitters`; sunsky -> its
+  sky ignored, its sun a directional `Light` (`truth/sunsky.py`). Lights
   are numbered in file order (an area light at its shape's place), whatever order
   Mitsuba lists its emitters in (`_light_order`).
 
@@ -48,7 +49,7 @@ from shadowcheck.lights import LIGHT_KINDS
 from shadowcheck.model.options import MAX_IMAGE_SIDE
 from shadowcheck.model.scene_params import NO_PARAMS, SceneParams
 from shadowcheck.model.scene import VIEW_KINDS, AreaEmitter, Light, Mesh, Scene, View, area_light, hash_with_cutouts
-from shadowcheck.truth import scene_tree
+from shadowcheck.truth import scene_tree, sunsky
 from shadowcheck.model.tessellate import (ANALYTIC_SHAPES, CURVE_SHAPES, TESSELLATION_VERSION, curve_tubes,
                                           transform_mesh, unit_shape)
 
@@ -98,6 +99,7 @@ _EMITTER_CLASSES = {
     "ConstantBackgroundEmitter": "constant",
     "EnvironmentMapEmitter": "envmap",
     "AreaLight": "area",
+    **sunsky.CLASS_NAMES,
 }
 
 
@@ -514,10 +516,11 @@ class _Loader:
                     f"(supported: {', '.join(SUPPORTED_SENSORS)})"
                 )
             elif node.type == OT.Emitter:
-                if plugin not in SUPPORTED_EMITTERS + IGNORED_EMITTERS:
+                if plugin not in SUPPORTED_EMITTERS + IGNORED_EMITTERS + sunsky.PLUGINS:
                     self.fail(
                         f"{self.where(node)}: emitter{what} has unsupported type '{plugin}' "
-                        f"(supported: {', '.join(SUPPORTED_EMITTERS)}; ignored: {', '.join(IGNORED_EMITTERS)})"
+                        f"(supported: {', '.join(SUPPORTED_EMITTERS)}; ignored: {', '.join(IGNORED_EMITTERS)}; "
+                        f"sky ignored, sun as a directional light: {', '.join(sunsky.PLUGINS)})"
                     )
             elif node.type == OT.Film:
                 for key in ("width", "height"):
@@ -597,6 +600,7 @@ class _Loader:
         ignored_names = iter(self.state.nodes[n].props.id() or self.tree.stubbed.get(n, "constant")
                              for n in self.emitter_nodes
                              if self.tree.stubbed.get(n, self.state.nodes[n].props.plugin_name()) in IGNORED_EMITTERS)
+        sun_nodes = iter(n for n in self.emitter_nodes if self.state.nodes[n].props.plugin_name() in sunsky.PLUGINS)
         for k, (kind, item) in enumerate(self._light_order(mscene)):
             if kind == "area":
                 area_shapes[len(lights)] = item
@@ -606,6 +610,15 @@ class _Loader:
             plugin = _EMITTER_CLASSES.get(cls, cls.lower())
             if plugin in IGNORED_EMITTERS:
                 ignored.append(next(ignored_names, None) or item.id() or plugin)
+                continue
+            if plugin in sunsky.PLUGINS:  # its sky ignored, its sun a directional light (truth/sunsky.py)
+                node = next(sun_nodes)
+                sky = self.state.nodes[node].props.id() or f"sunsky_{k}"
+                ignored.append(sky)
+                sun, note = sunsky.sun_light(self.mi, item, len(lights), sky, self.where(self.state.nodes[node]))
+                self.notes.append(note)
+                if sun is not None:
+                    lights.append(sun)
                 continue
             if plugin not in SUPPORTED_EMITTERS or plugin == "area":
                 self.fail(f"{self.label}: emitter {k} has unsupported type '{plugin}' (supported: {', '.join(SUPPORTED_EMITTERS)})")

@@ -440,3 +440,67 @@ def test_thinlens_loads_as_its_pinhole_with_one_warning(tmp_path):
     assert len(lens_report.notes) == 1
     note = lens_report.notes[0]
     assert note.startswith("lens.xml (line 1") and "thinlens" in note and "aperture" in note and "\n" not in note
+
+
+def _sunsky_xml(tmp_path, props, name="sun.xml"):
+    path = Path(_scene_xml(tmp_path, '<shape type="rectangle"/><emitter type="sunsky" id="sky">' + props + "</emitter>",
+                           name=name))
+    path.write_text(path.read_text().replace('<emitter type="point"><point name="position" value="0,2,3"/></emitter>', ""))
+    return str(path)
+
+
+def test_sunsky_sun_is_a_directional_light_and_its_sky_is_ignored(tmp_path):
+    """An explicit sun_direction (towards the sun) (1, 2, 3) / sqrt(14): the light travels
+    the other way, -(1, 2, 3) / sqrt(14) (hand-computed), named after the emitter."""
+    scene, report = load_scene_with_report(_sunsky_xml(tmp_path, '<vector name="sun_direction" value="1,2,3"/>'),
+                                           name="sun.xml")
+    assert scene.ignored_emitters == ("sky",)
+    assert [(li.kind, li.name) for li in scene.lights] == [("directional", "sky")]
+    np.testing.assert_allclose(scene.lights[0].direction, -np.array([1.0, 2.0, 3.0]) / np.sqrt(14.0), atol=1e-6)
+    np.testing.assert_allclose(scene.lights[0].to_world[:3, 2], scene.lights[0].direction, atol=1e-12)
+    (note,) = report.notes
+    assert note.startswith("sun.xml (line 1") and "0.27 deg radius" in note and "point" in note and "\n" not in note
+
+
+@pytest.mark.parametrize("props, why", [
+    ('<vector name="sun_direction" value="1,2,-3"/>', "below the horizon"),
+    ('<vector name="sun_direction" value="1,2,3"/><float name="sun_scale" value="0"/>', "sun_scale 0"),
+])
+def test_sunsky_without_a_sun_is_an_ignored_environment(tmp_path, props, why):
+    scene, report = load_scene_with_report(_sunsky_xml(tmp_path, props), name="sun.xml")
+    assert scene.lights == () and scene.ignored_emitters == ("sky",)
+    (note,) = report.notes
+    assert why in note and "ignored like an environment map" in note
+
+
+@pytest.mark.parametrize("plugin", ["sky", "sun"])
+def test_sky_and_sun_plugins_are_refused_in_one_line(tmp_path, plugin):
+    """Mitsuba 3.9.1 has only `sunsky` (no separate `sky` / `sun` plugin)."""
+    path = _sunsky_xml(tmp_path, "", name="sky.xml")
+    Path(path).write_text(Path(path).read_text().replace('type="sunsky"', f'type="{plugin}"'))
+    with pytest.raises(InputError) as exc:
+        load_scene(path, name="sky.xml")
+    assert "\n" not in str(exc.value) and f"unsupported type '{plugin}'" in str(exc.value)
+
+
+def test_sunsky_computed_sun_direction_is_where_mitsubas_sun_shines(tmp_path):
+    """The sun Mitsuba computes from location and time, under a rotated to_world: the light's
+    reverse direction is where the emitter's own radiance peaks (the sun's disc, 0.27 deg
+    radius), 1 deg beside it only the sky (far dimmer)."""
+    import drjit as dr
+    from shadowcheck.truth import variant
+
+    mi = variant.mitsuba()
+    props = ('<float name="hour" value="11"/><transform name="to_world"><rotate y="1" angle="40"/>'
+             '<rotate x="1" angle="-90"/></transform>')
+    scene = load_scene(_sunsky_xml(tmp_path, props), name="sun.xml")
+    towards = -scene.lights[0].direction
+    aside = towards + np.cross(towards, [0.0, 1.0, 0.0]) / np.linalg.norm(np.cross(towards, [0.0, 1.0, 0.0])) * np.radians(1)
+    aside /= np.linalg.norm(aside)
+    emitter = mi.load_dict({"type": "sunsky", "hour": 11.0, "to_world": mi.ScalarTransform4f().rotate([1, 0, 0], -90)
+                            @ mi.ScalarTransform4f().rotate([0, 1, 0], 40)})  # the XML's order: later ops on the left
+    si = dr.zeros(mi.SurfaceInteraction3f, 2)
+    si.wi = mi.Vector3f(-np.array([towards[0], aside[0]]), -np.array([towards[1], aside[1]]),
+                        -np.array([towards[2], aside[2]]))
+    sun, sky = np.asarray(emitter.eval(si)[0], np.float64)
+    assert sky > 0.0 and sun > 100.0 * sky
