@@ -60,6 +60,10 @@ MESH_SHAPES = MESH_FILE_SHAPES + ("rectangle", "cube")
 # shapegroup / instance never reach Mitsuba's instantiation: truth/scene_tree.py flattens them
 SUPPORTED_SHAPES = MESH_SHAPES + ANALYTIC_SHAPES + CURVE_SHAPES + ("shapegroup", "instance")
 SUPPORTED_SENSORS = VIEW_KINDS
+# Sensors that measure without a film image (no pixels to compare shadows on): skipped with a
+# warning beside image sensors, one line when a scene has nothing else. A `batch` holds image sensors.
+NO_IMAGE_SENSORS = ("radiancemeter", "irradiancemeter", "distant")
+BATCH_SENSOR = "batch"
 SUPPORTED_EMITTERS = tuple(LIGHT_KINDS)  # the registered light kinds (shadowcheck.lights)
 AREA_EMITTER_SHAPES = MESH_SHAPES + ANALYTIC_SHAPES  # every surface we tessellate can carry an area emitter
 IGNORED_EMITTERS = ("constant", "envmap")
@@ -92,6 +96,7 @@ _SHAPE_CLASSES = {
     "EllipsoidsMesh": "ellipsoidsmesh",
 }
 _SENSOR_CLASSES = {"PerspectiveCamera": "perspective", "OrthographicCamera": "orthographic"}
+_NO_IMAGE_CLASSES = {"RadianceMeter": "radiancemeter", "IrradianceMeter": "irradiancemeter", "DistantSensor": "distant"}
 _EMITTER_CLASSES = {
     "PointLight": "point",
     "SpotLight": "spot",
@@ -510,10 +515,10 @@ class _Loader:
                     f"{self.where(node)}: shape{what} has unsupported type '{plugin}' "
                     f"(supported: {', '.join(SUPPORTED_SHAPES)})"
                 )
-            elif node.type == OT.Sensor and plugin not in SUPPORTED_SENSORS:
+            elif node.type == OT.Sensor and plugin not in SUPPORTED_SENSORS + NO_IMAGE_SENSORS + (BATCH_SENSOR,):
                 self.fail(
                     f"{self.where(node)}: sensor{what} has unsupported type '{plugin}' "
-                    f"(supported: {', '.join(SUPPORTED_SENSORS)})"
+                    f"(supported: {', '.join(SUPPORTED_SENSORS)}, thinlens as its pinhole, {BATCH_SENSOR} of these)"
                 )
             elif node.type == OT.Emitter:
                 if plugin not in SUPPORTED_EMITTERS + IGNORED_EMITTERS + sunsky.PLUGINS:
@@ -594,7 +599,7 @@ class _Loader:
             plugin, v, f = self._triangles(shape, f"{self.label}: shape {i} ('{name}')")
             raw.append((name, plugin, v, f))
 
-        views = [self._view(k, s) for k, s in enumerate(mscene.sensors())]
+        views = self._views(mscene.sensors())
         lights, ignored, area_shapes = [], [], {}  # area_shapes: light index -> emitting shape id
         # ignored emitters are `constant` stubs (truth/scene_tree.py): named after what they were
         ignored_names = iter(self.state.nodes[n].props.id() or self.tree.stubbed.get(n, "constant")
@@ -806,6 +811,34 @@ class _Loader:
     def _check_reach(self, raw, origin, views, lights):
         check_reach(self.label, raw, origin, views, lights)
 
+    def _views(self, sensors) -> list[View]:
+        """The image sensors in order, a batch's children in its place (Mitsuba's batch renders
+        each child into its own W/n x H slice of the batch film, and exposes each child's
+        parameters and film under the child's name); sensors without a film image are skipped
+        with a note, or one line when nothing else is left."""
+        views, skipped = [], []
+        for k, sensor in enumerate(sensors):
+            cls = _class_name(sensor)
+            name = sensor.id() or f"sensor_{k}"
+            if cls in _NO_IMAGE_CLASSES:
+                skipped.append(f"sensor {k} ('{name}', a {_NO_IMAGE_CLASSES[cls]})")
+            elif cls == "BatchSensor":
+                p = self.mi.traverse(sensor)
+                children = list(dict.fromkeys(key[: -len(".to_world")] for key in p.keys() if key.endswith(".to_world")))
+                for child in children:
+                    kind = "perspective" if f"{child}.x_fov" in p else "orthographic"
+                    tag = f"{self.label}: sensor {k} ('{name}', batch) child '{child}'"
+                    size = tuple(int(x) for x in p[f"{child}.film.size"])
+                    views.append(self._view_of(tag, child, kind, size, size, (0, 0), p, f"{child}."))
+            else:
+                views.append(self._view(k, sensor))
+        if skipped and not views:
+            self.fail(f"{self.label}: no sensor with a film image to compare shadows on: {', '.join(skipped)} "
+                      f"(supported: {', '.join(SUPPORTED_SENSORS)}, thinlens as its pinhole, {BATCH_SENSOR} of these)")
+        if skipped:
+            self.notes.append(f"{self.label}: skipped {', '.join(skipped)}: no film image to compare shadows on")
+        return views
+
     def _view(self, k: int, sensor) -> View:
         mi = self.mi
         cls = _class_name(sensor)
@@ -818,19 +851,22 @@ class _Loader:
         size = tuple(int(x) for x in film.size())
         crop = tuple(int(x) for x in film.crop_size())
         offset = tuple(int(x) for x in film.crop_offset())
+        return self._view_of(tag, name, kind, size, crop, offset, mi.traverse(sensor), "")
+
+    def _view_of(self, tag, name, kind, size, crop, offset, p, prefix) -> View:
+        """A View from a sensor's parameters `p` (under `prefix`: a batch child's name and a dot)."""
         if crop != size or offset != (0, 0):
             self.fail(f"{tag}: crop windows are not supported (film {size[0]}x{size[1]}, crop {crop[0]}x{crop[1]} at {offset})")
         w, h = size
         for label, value in (("width", w), ("height", h)):
             if not MIN_FILM_SIZE <= value <= MAX_FILM_SIZE:
                 self.fail(f"{tag}: film {label} {value} out of range [{MIN_FILM_SIZE}, {MAX_FILM_SIZE}]")
-        p = mi.traverse(sensor)
-        to_world = _matrix(p["to_world"])
-        near, far = _scalar(p["near_clip"]), _scalar(p["far_clip"])
+        to_world = _matrix(p[prefix + "to_world"])
+        near, far = _scalar(p[prefix + "near_clip"]), _scalar(p[prefix + "far_clip"])
         fov, pp = 0.0, (0.0, 0.0)
         if kind == "perspective":
-            fov = _scalar(p["x_fov"])
-            pp = (_scalar(p["principal_point_offset_x"]), _scalar(p["principal_point_offset_y"]))
+            fov = _scalar(p[prefix + "x_fov"])
+            pp = (_scalar(p[prefix + "principal_point_offset_x"]), _scalar(p[prefix + "principal_point_offset_y"]))
         values = np.concatenate([to_world.ravel(), [near, far, fov, *pp]])
         if not np.isfinite(values).all():
             self.fail(f"{tag}: non-finite to_world / clip / fov values")

@@ -86,8 +86,10 @@ SCENES = {
     "emitter_area_curve": (scene_xml(shapes=GROUND + '<shape type="bsplinecurve" id="hair"><string name="filename" '
                                      'value="c.txt"/><emitter type="area"/></shape>'), {"c.txt": b"0 0 0 1\n"},
                            ["emitter_area_curve.xml", "area emitter on shape 'hair' of unsupported type 'bsplinecurve'"]),
-    "sensor_radiancemeter": (scene_xml(sensor="radiancemeter"), {}, ["sensor_radiancemeter.xml", "unsupported type 'radiancemeter'",
-                                                                   "perspective, orthographic"]),
+    "sensor_radiancemeter": (scene_xml(sensor="radiancemeter", film=(1, 1)).replace('<float name="fov" value="45"/>', ""), {},
+                             ["sensor_radiancemeter.xml", "no sensor with a film image", "'cam', a radiancemeter",
+                              "perspective, orthographic"]),
+    "sensor_fisheye": (scene_xml(sensor="fisheye"), {}, ["sensor_fisheye.xml", "unsupported type 'fisheye'", "perspective, orthographic"]),
     "no_light": (scene_xml(emitter='<emitter type="constant"/>'), {}, ["no_light.xml", "no shadow-casting light (has: constant)", "`shadowcheck ao`"]),
     "film_zero": (scene_xml(film=(0, 24)), {}, ["film_zero.xml", "film width 0"]),
     "film_huge": (scene_xml(film=(32, 100000)), {}, ["film_huge.xml", "film height 100000"]),

@@ -326,10 +326,22 @@ def test_unsupported_shape(tmp_path, body, what):
     assert f"unsupported type '{what}'" in msg and "supported: ply, obj, serialized" in msg
 
 
-@pytest.mark.parametrize("sensor", ["radiancemeter", "irradiancemeter"])
-def test_unsupported_sensor(tmp_path, sensor):
-    msg = _error(tmp_path, f'<shape type="sphere"/><sensor type="{sensor}"/>')
-    assert f"'{sensor}'" in msg and "supported: perspective, orthographic" in msg
+def test_unsupported_sensor(tmp_path):
+    msg = _error(tmp_path, '<shape type="sphere"/><sensor type="fisheye"/>')
+    assert "'fisheye'" in msg and "supported: perspective, orthographic, thinlens as its pinhole, batch" in msg
+
+
+ONE_PIXEL = '<film type="hdrfilm"><integer name="width" value="1"/><integer name="height" value="1"/></film>'
+
+
+@pytest.mark.parametrize("body, kind", [
+    (f'<shape type="sphere"/><sensor type="radiancemeter">{ONE_PIXEL}</sensor>', "radiancemeter"),
+    (f'<shape type="sphere"><sensor type="irradiancemeter">{ONE_PIXEL}</sensor></shape>', "irradiancemeter"),
+    (f'<shape type="sphere"/><sensor type="distant">{ONE_PIXEL}</sensor>', "distant"),
+])
+def test_sensors_without_a_film_image_alone_are_one_line(tmp_path, body, kind):
+    msg = _error(tmp_path, body)
+    assert "no sensor with a film image to compare shadows on" in msg and f"a {kind})" in msg
 
 
 def test_unsupported_emitter(tmp_path):

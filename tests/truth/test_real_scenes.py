@@ -504,3 +504,41 @@ def test_sunsky_computed_sun_direction_is_where_mitsubas_sun_shines(tmp_path):
                         -np.array([towards[2], aside[2]]))
     sun, sky = np.asarray(emitter.eval(si)[0], np.float64)
     assert sky > 0.0 and sun > 100.0 * sky
+
+
+_LOOKAT = '<transform name="to_world"><lookat origin="0,4,6" target="0,0,0" up="0,1,0"/></transform>'
+
+
+def _sensors_xml(tmp_path, sensors, name):
+    (tmp_path / name).write_text(f'<scene version="3.0.0">{sensors}<emitter type="point"><point name="position" '
+                                 'value="0,2,3"/></emitter><shape type="sphere"/></scene>')
+    return str(tmp_path / name)
+
+
+def test_mixed_sensors_keep_the_image_ones_and_name_the_skipped(tmp_path):
+    one = '<film type="hdrfilm"><integer name="width" value="1"/><integer name="height" value="1"/></film>'
+    film = '<film type="hdrfilm"><integer name="width" value="40"/><integer name="height" value="30"/></film>'
+    path = _sensors_xml(tmp_path, f'<sensor type="radiancemeter" id="probe">{one}</sensor>'
+                        f'<sensor type="perspective" id="cam">{_LOOKAT}{film}</sensor>', "mixed.xml")
+    scene, report = load_scene_with_report(path, name="mixed.xml")
+    assert [(v.name, v.width, v.height) for v in scene.views] == [("cam", 40, 30)]
+    (note,) = report.notes
+    assert note == "mixed.xml: skipped sensor 0 ('probe', a radiancemeter): no film image to compare shadows on"
+
+
+def test_batch_sensor_children_are_views_of_their_slice_of_the_film(tmp_path):
+    """Mitsuba's batch renders each of its n children into a W/n x H slice of its film: a
+    128 x 48 batch of two gives two 64 x 48 views, each the View of the same camera alone."""
+    film = '<film type="hdrfilm"><integer name="width" value="{}"/><integer name="height" value="48"/></film>'
+    persp = f'<sensor type="perspective" id="left"><float name="fov" value="40"/>{_LOOKAT}{{}}</sensor>'
+    ortho = ('<sensor type="orthographic" id="top"><transform name="to_world"><lookat origin="0,6,0.1" target="0,0,0" '
+             'up="0,1,0"/></transform>{}</sensor>')
+    batch = load_scene(_sensors_xml(tmp_path, f'<sensor type="batch">{film.format(128)}{persp.format("")}'
+                                    f'{ortho.format("")}</sensor>', "batch.xml"))
+    alone = load_scene(_sensors_xml(tmp_path, persp.format(film.format(64)) + ortho.format(film.format(64)), "alone.xml"))
+    assert [(v.name, v.kind, v.width, v.height) for v in batch.views] == [
+        ("left", "perspective", 64, 48), ("top", "orthographic", 64, 48)]
+    assert batch.views[0].fov_x_deg == pytest.approx(40.0)
+    for a, b in zip(batch.views, alone.views):
+        np.testing.assert_array_equal(a.to_world, b.to_world)
+        assert (a.near, a.far, a.fov_x_deg, a.principal_point) == (b.near, b.far, b.fov_x_deg, b.principal_point)
