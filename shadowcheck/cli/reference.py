@@ -6,6 +6,7 @@ import json
 
 import click
 
+from shadowcheck.cli.common import command_scene_params, scene_param_options
 from shadowcheck.cli.sweep import reference_option, scheduler_options
 from shadowcheck.console import make_console
 from shadowcheck.errors import InputError
@@ -37,15 +38,16 @@ def reference_list(reference_dir, verify, as_json):
 @click.argument("inputs", nargs=-1, metavar="[SWEEP.toml | SCENE.xml]...", type=click.Path(dir_okay=False))
 @click.option("--width", type=int, default=None, help="Film width for scene files (default: the scene's).")
 @click.option("--height", type=int, default=None, help="Film height for scene files (default: the scene's).")
+@scene_param_options
 @scheduler_options
 @reference_option
 def reference_build(inputs, width, height, workers, scheduler, reference_dir):
     """Compute the truth entries the given sweeps or scenes need (all sensors and
-    lights of a scene file; the bundled scenes when nothing is given)."""
+    lights of a scene file, loaded with -D / -a; the bundled scenes when nothing is given)."""
     console = make_console()
     store = ReferenceStore(reference_dir)
     report, failed = build(inputs, store, width=width, height=height, workers=workers, scheduler=scheduler,
-                           console=console)
+                           console=console, params=command_scene_params())
     console.print(f"{report.truth_needed} entries needed; {report.truth_line} ({store.root})", highlight=False)
     for w in dict.fromkeys(report.warnings):
         console.print(f"warning: {w}", highlight=False)

@@ -154,16 +154,19 @@ def split_inputs(inputs) -> tuple[list[Path], list[Path]]:
     return sweeps, scenes
 
 
-def scenes_sweep(paths, width=None, height=None):
-    """A Sweep over every sensor and light of `paths` (truth options only matter)."""
-    entries = tuple(SceneEntry(str(Path(p).resolve()), _label(Path(p)), None, None) for p in paths)
+def scenes_sweep(paths, width=None, height=None, params=None):
+    """A Sweep over every sensor and light of `paths` (truth options only matter), each
+    loaded with `params` (the command's -D / -a; `model.scene_params.SceneParams`)."""
+    extra = {} if params is None else {"params": params}
+    entries = tuple(SceneEntry(str(Path(p).resolve()), _label(Path(p)), None, None, **extra) for p in paths)
     return Sweep(path="scene files", scenes=entries, width=width, height=height,
                  configs={"shadow": (ShadowConfig().as_dict(),)})
 
 
-def build(inputs, store, *, width=None, height=None, workers=None, scheduler=None, console=None):
+def build(inputs, store, *, width=None, height=None, workers=None, scheduler=None, console=None, params=None):
     """Build the entries the given sweeps/scenes need (bundled scenes when none).
-    An entry that could not be stored counts as failed (building is the point)."""
+    An entry that could not be stored counts as failed (building is the point).
+    params: -D / -a for the scene files (a sweep file has its own `defines` / `search_path`)."""
     check_executor_args(workers, scheduler)
     sweeps, scenes = split_inputs(inputs)
     if not inputs:
@@ -172,11 +175,13 @@ def build(inputs, store, *, width=None, height=None, workers=None, scheduler=Non
             raise InputError(f"{bundled_scenes_dir()}: no bundled scenes found; name a sweep or scene file")
     if (width or height) and sweeps:
         raise InputError("--width/--height apply to scene files only (a sweep file sets its own size)")
+    if params and sweeps:
+        raise InputError("-D/-a apply to scene files only (a sweep file sets its own defines / search_path)")
     runs = []
     for s in sweeps:
         runs += plan_sweep(load_sweep(s)).runs
     if scenes:
-        runs += plan_sweep(scenes_sweep(scenes, width, height)).runs
+        runs += plan_sweep(scenes_sweep(scenes, width, height, params)).runs
     report = SweepReport()
     with make_executor(workers, scheduler) as executor:
         report.executor = executor.name

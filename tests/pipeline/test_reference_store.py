@@ -183,3 +183,22 @@ def test_reference_cli_bad_input(tmp_path):
     assert r.exit_code == 2 and "name what to keep" in r.output
     r = runner.invoke(cli(), ["reference", "build", str(tmp_path / "none.toml"), "--reference", str(tmp_path)])
     assert r.exit_code == 2 and "none.toml: no such file" in r.output
+
+
+def test_reference_build_takes_scene_parameters_and_search_paths(tmp_path):
+    """`reference build SCENE -D name=value -a DIR`: the scene loads with them (its film width
+    is $res), and without the -D its missing parameter is exit 2 in one line."""
+    ref = tmp_path / "ref"
+    runner = CliRunner()
+    scene = str(Path(__file__).resolve().parents[2] / "scenes" / "real" / "params_spp_res.xml")
+    r = runner.invoke(cli(), ["reference", "build", scene, "--reference", str(ref)])
+    assert r.exit_code == 2 and "$res has no value" in r.output, r.output
+    r = runner.invoke(cli(), ["reference", "build", scene, "-D", "res=64", "-D", "radius=0.3", "-a", str(tmp_path),
+                              "--reference", str(ref)])
+    assert r.exit_code == 0 and "truth: 1 rendered" in r.output, r.output
+    (entry,) = rc.list_entries(ReferenceStore(ref))
+    assert entry.describe()["size"].startswith("64x")
+    toml = tmp_path / "s.toml"
+    toml.write_text(f'scenes = ["{scene}"]\n')
+    r = runner.invoke(cli(), ["reference", "build", str(toml), "-D", "res=64", "--reference", str(ref)])
+    assert r.exit_code == 2 and "-D/-a apply to scene files only" in r.output
