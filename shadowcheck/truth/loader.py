@@ -8,7 +8,9 @@ meshes, transforms). We then keep only what both renderers need, as numpy:
   buffers; analytic sphere/disk/cylinder as the unit tessellation of
   `shadowcheck.model.tessellate` transformed by the shape's ``to_world`` in float64
   (their ``to_world`` already includes centre/radius/p0/p1);
-- sensors: perspective and orthographic -> `View` (a thinlens as its pinhole, a note);
+- sensors: perspective and orthographic -> `View` (a thinlens as its pinhole, a note; a
+  batch's children one View each); radiance/irradiance meters and distant sensors skipped
+  (a note; one line when nothing else is left);
 - emitters: point, spot, directional -> `Light`; an `<emitter type="area">` inside a
   shape -> an area `Light` whose `AreaEmitter` is exactly that shape's triangles (the
   shape stays geometry, shape id and all), one-sided like Mitsuba's: each triangle
@@ -824,10 +826,15 @@ class _Loader:
                 skipped.append(f"sensor {k} ('{name}', a {_NO_IMAGE_CLASSES[cls]})")
             elif cls == "BatchSensor":
                 p = self.mi.traverse(sensor)
-                children = list(dict.fromkeys(key[: -len(".to_world")] for key in p.keys() if key.endswith(".to_world")))
+                # every sensor has a shutter: the children's names, in order
+                children = list(dict.fromkeys(key[: -len(".shutter_open")] for key in p.keys()
+                                              if key.endswith(".shutter_open")))
                 for child in children:
                     kind = "perspective" if f"{child}.x_fov" in p else "orthographic"
                     tag = f"{self.label}: sensor {k} ('{name}', batch) child '{child}'"
+                    if f"{child}.near_clip" not in p:  # not a camera (a meter: Mitsuba gives it no clip planes)
+                        self.fail(f"{tag}: not a camera (a batch's children must be perspective, orthographic "
+                                  "or thinlens to compare shadows on)")
                     size = tuple(int(x) for x in p[f"{child}.film.size"])
                     views.append(self._view_of(tag, child, kind, size, size, (0, 0), p, f"{child}."))
             else:

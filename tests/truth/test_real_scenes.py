@@ -542,3 +542,13 @@ def test_batch_sensor_children_are_views_of_their_slice_of_the_film(tmp_path):
     for a, b in zip(batch.views, alone.views):
         np.testing.assert_array_equal(a.to_world, b.to_world)
         assert (a.near, a.far, a.fov_x_deg, a.principal_point) == (b.near, b.far, b.fov_x_deg, b.principal_point)
+
+
+def test_batch_of_a_meter_is_one_line(tmp_path):
+    one = '<film type="hdrfilm"><integer name="width" value="1"/><integer name="height" value="1"/></film>'
+    path = _sensors_xml(tmp_path, f'<sensor type="batch">{one}<sensor type="radiancemeter" id="probe">{one}</sensor>'
+                        '</sensor>', "meter.xml")
+    with pytest.raises(InputError) as exc:
+        load_scene(path, name="meter.xml")
+    assert str(exc.value) == ("meter.xml: sensor 0 ('sensor_0', batch) child 'probe': not a camera (a batch's "
+                              "children must be perspective, orthographic or thinlens to compare shadows on)")
