@@ -200,34 +200,25 @@ def light(ts, gb: GBuffer, light: Light) -> LightTruth:
     if redo.size:
         reference(redo, False)
     # Leak repair: the reference's neighbour test on the first answers, then its repair.
-    suspect = _suspects(mi, state)
+    suspect = _suspects(state)
     if suspect.size:
         reference(suspect, True)
     return LightTruth(state=state, occluder_distance=occ)
 
 
-def _suspects(mi, state: np.ndarray) -> np.ndarray:
+def _suspects(state: np.ndarray) -> np.ndarray:
     """Flat indices of the traced pixels (LIT / SHADOWED) with a traced neighbour (of 8)
     whose lit/shadowed answer differs: `trace._differs_from_a_neighbour` on the
-    reference's blocked and traced images, in one kernel over one byte per pixel."""
-    import drjit as dr
-
-    U32, I32 = mi.UInt32, mi.Int32
-    U8 = dr.uint8_array_t(U32)
+    reference's blocked and traced images. The relation is symmetric, so four offsets
+    of one byte per pixel (0 untraced, 1 lit, 2 shadowed: a pair differs iff the
+    product is 2) mark both pixels of every pair (faster than a Dr.Jit kernel with eight
+    byte gathers per pixel: docs/benchmarks.md 1b, third pass)."""
     h, w = state.shape
-    st = U8(state.reshape(-1))
-    idx = dr.arange(I32, h * w)
-    ii, jj = idx % w, idx // w
-    me = U32(st)
-    traced = (me == LIT) | (me == SHADOWED)
-    out = mi.Bool(False)
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            if dy or dx:
-                ni, nj = ii + dx, jj + dy
-                inside = (ni >= 0) & (ni < w) & (nj >= 0) & (nj < h)
-                nb = U32(dr.gather(U8, st, U32(dr.select(inside, nj * w + ni, 0)), inside))
-                nb_traced = inside & ((nb == LIT) | (nb == SHADOWED))
-                out |= nb_traced & ((nb == SHADOWED) != (me == SHADOWED))
-    sel = dr.compress(traced & out)
-    return np.asarray(sel.numpy(), np.int64)
+    code = (state == LIT).view(np.uint8) + 2 * (state == SHADOWED).view(np.uint8)
+    out = np.zeros((h, w), bool)
+    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):  # (j, i) and its neighbour (j + dy, i + dx)
+        i0, i1 = max(0, -dx), w - max(0, dx)
+        pair = (code[0:h - dy, i0:i1] * code[dy:h, i0 + dx:i1 + dx]) == 2
+        out[0:h - dy, i0:i1] |= pair
+        out[dy:h, i0 + dx:i1 + dx] |= pair
+    return np.flatnonzero(out)
