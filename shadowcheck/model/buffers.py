@@ -65,6 +65,14 @@ class AOTruth:
     seed: int
 
 
+def rms_stderr(truth: AOTruth) -> float:
+    """Root mean square of the finite standard errors of an AO truth (nan when there are
+    none): what the adaptive sample count aims at (truth/ao_target.py) and records report."""
+    se = np.asarray(truth.stderr, np.float64)
+    se = se[np.isfinite(se)]
+    return float(np.sqrt(np.mean(se * se))) if se.size else float("nan")
+
+
 @dataclass(frozen=True, eq=False)
 class SoftLightTruth:
     """The soft-shadow truth of one area light (`shadowcheck.truth.area`), a stratified

@@ -21,7 +21,7 @@ from shadowcheck.jsonio import finite
 from shadowcheck.metrics.alignment import alignment
 from shadowcheck.metrics.ao import ao_metrics
 from shadowcheck.metrics.ssim import ssim_undefined
-from shadowcheck.model.buffers import AOTruth, GBuffer
+from shadowcheck.model.buffers import AOTruth, GBuffer, rms_stderr
 from shadowcheck.model.options import AO_TRUTH_TARGET_STDERR, TIMING_FRAMES, AOTruthConfig, SSAOConfig
 from shadowcheck.model.scene import Scene, View
 from shadowcheck.pipeline.frames import timed_frames
@@ -29,7 +29,6 @@ from shadowcheck.pipeline.images import BACKGROUND_RGB, save_heatmap, save_png
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.shadow import run_provenance, second_seed
 from shadowcheck.pipeline.truth_cache import TruthInfo, ao_truth, join_warnings  # noqa: F401  (ao_truth: part of this API)
-from shadowcheck.truth.ao_target import rms_stderr
 
 # The AO metrics that get a noise floor (`noise_floor`), and how it is measured.
 NOISE_FLOOR_KEYS = ("ssim", "rmse", "mae", "mean_bias", "rmse_edges", "rmse_interior")

@@ -21,9 +21,7 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from shadowcheck.model.buffers import AOTruth, GBuffer
+from shadowcheck.model.buffers import AOTruth, GBuffer, rms_stderr
 from shadowcheck.model.options import AO_TRUTH_TARGET_STDERR
 
 #: RMS standard error over covered pixels the default sample count is chosen for.
@@ -35,13 +33,6 @@ MAX_ROUNDS = 5
 # The first prediction's convergence rate (RMS stderr ~ N^-rate): 0.76-0.78 measured on
 # scenes/ao_crease.xml between 64 and 1024 samples (1/sqrt(N) would be 0.5).
 FIRST_RATE = 0.75
-
-
-def rms_stderr(truth: AOTruth) -> float:
-    """Root mean square of the finite standard errors (nan when there are none)."""
-    se = np.asarray(truth.stderr, np.float64)
-    se = se[np.isfinite(se)]
-    return float(np.sqrt(np.mean(se * se))) if se.size else float("nan")
 
 
 def next_samples(n: int, rms: float, target: float, previous: tuple[int, float] | None) -> int:
