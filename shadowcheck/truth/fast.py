@@ -146,8 +146,21 @@ def _hit_records(mi, buf, consts, d, t, prim, b1, b2):
     depth = dr.select(hit, F32(dr.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])), dr.inf)
     pos = [dr.select(hit, F32(x), dr.nan) for x in pos]
     sid = dr.select(hit, dr.gather(I32, buf["ids"], pidx, hit), -1)
-    # interleaved xyz in the kernel (dr.ravel): one plain copy each into (H, W, 3)
-    return depth, dr.ravel(mi.Vector3f(*pos)), dr.ravel(mi.Vector3f(*nrm)), sid
+    return depth, mi.Vector3f(*pos), mi.Vector3f(*nrm), sid
+
+
+def _store(dr, whole, rec, t, at):
+    """Scatters hit records (and ray parameters t, if given) of the pixels at flat
+    indices `at` into the whole-image arrays: xyz interleaved, as (H, W, 3) reads them."""
+    depth, pos, nrm, sid = rec
+    dr.scatter(whole["depth"], depth, at)
+    dr.scatter(whole["sid"], sid, at)
+    # one scatter of a 3-vector per target: three scalar scatters into one target
+    # would each get a kernel of their own (recomputing the records)
+    dr.scatter(whole["pos"], pos, at)
+    dr.scatter(whole["nrm"], nrm, at)
+    if t is not None:
+        dr.scatter(whole["t"], t, at)
 
 
 def gbuffer(ts, view) -> GBuffer:
@@ -156,10 +169,14 @@ def gbuffer(ts, view) -> GBuffer:
     Chunks are ranges of flat pixel indices that start at multiples of CHUNK_PIXELS (a
     power of two), so Embree meets the very ray packets of one whole-image trace (exact
     ties, as between coplanar triangles, are decided by the packet: other packets could
-    pick the other triangle). Per chunk one kernel makes the rays, traces them and turns
-    the raw hits into the G-buffer; once the next chunk's depths are known, a second
-    finds the chunk's depth spikes (`trace._spikes`); their few rays are repaired by
-    `TruthScene._repair_leaks` and their records re-made by the same kernel code."""
+    pick the other triangle). Per chunk one kernel makes the rays, traces them, turns
+    the raw hits into the G-buffer and scatters it into whole-image Dr.Jit arrays (from
+    Dr.Jit's allocator: no numpy copy per chunk, no fresh pages to fault in, which cost
+    as much as the kernels: docs/benchmarks.md 1b, fourth pass); once the next chunk's
+    ray parameters are stored, a second kernel finds the chunk's depth spikes
+    (`trace._spikes`); their few rays are repaired by `TruthScene._repair_leaks` and
+    their records re-made by the same kernel code. The G-buffer is numpy views of
+    those arrays."""
     import drjit as dr
 
     mi = ts.mitsuba
@@ -171,10 +188,9 @@ def gbuffer(ts, view) -> GBuffer:
     form = _pick_ray_form(ts, view, consts)
     # a power of two, and more than the two rows the spike test reads around a pixel
     chunk = 1 << (max(int(CHUNK_PIXELS), 2 * (w + 1)) - 1).bit_length()
-    single = n <= chunk  # one chunk: the outputs are the kernel's own arrays (numpy views, no copy)
-    out = {} if single else {"depth": np.empty(n, np.float32), "pos": np.empty((n, 3), np.float32),
-                             "nrm": np.empty((n, 3), np.float32), "sid": np.empty(n, np.int32),
-                             "t": np.empty(n, np.float32)}  # t: ray parameters, for the spike test
+    # every pixel is written by its chunk's kernel; t: ray parameters, for the spike test
+    whole = {"depth": dr.empty(F32, n), "pos": dr.empty(F32, 3 * n), "nrm": dr.empty(F32, 3 * n),
+             "sid": dr.empty(I32, n), "t": dr.empty(F32, n)}
 
     def trace(a, b):
         if form is None:  # numpy's rays of the rows that hold [a, b), uploaded
@@ -198,7 +214,8 @@ def gbuffer(ts, view) -> GBuffer:
             def rays_of(sel):  # recomputed (the same operations, so the same values)
                 return _perspective_rays(ts, view, sel + base, form, consts)
 
-        o, d, maxt = rays_of(dr.arange(U32, b - a))
+        local = dr.arange(U32, b - a)
+        o, d, maxt = rays_of(local)
         ray = mi.Ray3f(mi.Point3f(*(F32(c) for c in o)), mi.Vector3f(*(F32(c) for c in d)))
         ray.maxt = F32(maxt)
         pi = ts.mi_scene.ray_intersect_preliminary(ray, coherent=mi.Bool(True))
@@ -207,32 +224,23 @@ def gbuffer(ts, view) -> GBuffer:
         prim = dr.select(valid, I32(pi.prim_index), -1)
         b1 = dr.select(valid, F32(pi.prim_uv.x), 0.0)
         b2 = dr.select(valid, F32(pi.prim_uv.y), 0.0)
-        rec = _hit_records(mi, buf, consts, d, t, prim, b1, b2)
-        dr.eval(t, prim, b1, b2, *rec)
+        _store(dr, whole, _hit_records(mi, buf, consts, d, t, prim, b1, b2), t, local + dr.opaque(U32, a))
+        dr.eval(t, prim, b1, b2)  # one kernel: the trace, the records and their scatters
         del pi, ray, o, d, maxt
-        views = {"t": t.numpy(), "depth": rec[0].numpy(), "pos": rec[1].numpy().reshape(-1, 3),
-                 "nrm": rec[2].numpy().reshape(-1, 3), "sid": rec[3].numpy()}
-        if single:
-            out.update(views)
-        else:
-            for k, v in views.items():
-                out[k][a:b] = v
         return a, b, rays_of, (t, prim, b1, b2)
 
     def repair(a, b, rays_of, raw):
         # _spikes on [a, b): t > max(p, q) * (1 + ratio) in float64 for an opposite
         # pair (p, q) of neighbours, inf outside the image
-        lo, hi = max(0, a - w - 1), min(n, b + w + 1)
-        win = F32(out["t"][lo:hi])
-        a_d, lo_d = dr.opaque(I32, a), dr.opaque(I32, lo)
-        idx = dr.arange(I32, b - a) + a_d
+        win = whole["t"]
+        idx = dr.arange(I32, b - a) + dr.opaque(I32, a)
         ii, jj = idx % w, idx // w
-        t64 = F64(dr.gather(F32, win, U32(idx - lo_d)))
+        t64 = F64(dr.gather(F32, win, U32(idx)))
 
         def nb(di, dj):
             ni, nj = ii + di, jj + dj
             inside = (ni >= 0) & (ni < w) & (nj >= 0) & (nj < h)
-            v = F64(dr.gather(F32, win, U32(dr.select(inside, nj * w + ni - lo_d, 0)), inside))
+            v = F64(dr.gather(F32, win, U32(dr.select(inside, nj * w + ni, 0)), inside))
             return dr.select(inside, v, dr.inf)
 
         suspect = mi.Bool(False)
@@ -250,13 +258,10 @@ def gbuffer(ts, view) -> GBuffer:
         fixed = ts._repair_leaks(np.stack(g[0:3], -1), np.stack(g[3:6], -1), g[6], hits, np.ones(count, bool))
         fix = _hit_records(mi, buf, consts, sd, F32(fixed.t.astype(np.float32)), I32(fixed.prim.astype(np.int32)),
                            F32(fixed.uv[:, 0].astype(np.float32)), F32(fixed.uv[:, 1].astype(np.float32)))
-        dr.eval(*fix)
-        at = a + sidx.numpy().astype(np.int64)
-        out["depth"][at], out["sid"][at] = fix[0].numpy(), fix[3].numpy()
-        out["pos"][at] = fix[1].numpy().reshape(-1, 3)
-        out["nrm"][at] = fix[2].numpy().reshape(-1, 3)
+        _store(dr, whole, fix, None, sidx + dr.opaque(U32, a))
+        dr.eval()
 
-    pending = None  # the chunk traced last: its spike test waits for the next chunk's depths
+    pending = None  # the chunk traced last: its spike test waits for the next chunk's ray parameters
     for a in range(0, n, chunk):
         done = trace(a, min(n, a + chunk))
         if pending is not None:
@@ -265,5 +270,7 @@ def gbuffer(ts, view) -> GBuffer:
     if pending is not None:
         repair(*pending)
     del pending
+    dr.eval()  # every scatter done before numpy reads the arrays
+    out = {k: v.numpy() for k, v in whole.items() if k != "t"}
     return GBuffer(depth=out["depth"].reshape(h, w), position=out["pos"].reshape(h, w, 3),
                    normal=out["nrm"].reshape(h, w, 3), shape_id=out["sid"].reshape(h, w))

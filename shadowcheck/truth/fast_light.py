@@ -81,10 +81,11 @@ def _light_constants(ts, light: Light, kind) -> list[float]:
     return pos + direction + [cos_cut, 2.0 * ts.scale + 1.0, 1.0 - ts.shadow_ray_end_rel]
 
 
-def _kernel(ts, kind, consts, P, N, S, m: int):
+def _kernel(ts, kind, consts, P, N, S, m: int, whole, a: int):
     """States (UInt8: BACKGROUND / FACING_AWAY / OUTSIDE / LIT / SHADOWED / _REDO) and
     float32 occluder distances of m pixels (float32 positions P and normals N, flat
-    xyz, and Int32 shape ids S of the G-buffer)."""
+    xyz, and Int32 shape ids S of the G-buffer), scattered into the whole-image arrays
+    `whole` (state, occ) from flat pixel a on."""
     import drjit as dr
 
     mi = ts.mitsuba
@@ -155,30 +156,35 @@ def _kernel(ts, kind, consts, P, N, S, m: int):
     occ = dr.select(blocked, F32(dr.sqrt((e[0] * e[0] + e[1] * e[1]) + e[2] * e[2])), dr.inf)
     state = dr.select(blocked, U32(SHADOWED), state)
     state = U8(dr.select(redo, U32(_REDO), state))
-    dr.eval(state, occ)
-    return state, occ
+    at = dr.arange(U32, m) + dr.opaque(U32, a)  # opaque: one compiled kernel for every chunk
+    dr.scatter(whole["state"], state, at)
+    dr.scatter(whole["occ"], occ, at)
+    dr.eval()
 
 
 def light(ts, gb: GBuffer, light: Light) -> LightTruth:
     """`TruthScene.light` in Dr.Jit kernels (point, spot and directional lights)."""
     if gb.position.dtype != np.float32 or gb.normal.dtype != np.float32:  # the kernel reads float32 (as GBuffer says)
         return ts._light_numpy(gb, light)
+    import drjit as dr
+
     mi = ts.mitsuba
     kind = light_kind(light)
     shape = gb.shape
-    state = np.full(shape, BACKGROUND, np.uint8)
-    occ = np.full(shape, np.inf, np.float32)
-    state_flat, occ_flat = state.reshape(-1), occ.reshape(-1)
+    npx = int(np.prod(shape))
+    # whole-image results from Dr.Jit's allocator, written by the chunk kernels (no numpy
+    # copy per chunk, no fresh pages to fault in: docs/benchmarks.md 1b, fourth pass)
+    whole = {"state": dr.empty(dr.uint8_array_t(mi.UInt32), npx), "occ": dr.empty(mi.Float, npx)}
+    # numpy -> Dr.Jit of a contiguous array is a view (no copy)
     pos, nrm = (np.ascontiguousarray(x).reshape(-1) for x in (gb.position, gb.normal))
     sid = np.ascontiguousarray(gb.shape_id, np.int32).reshape(-1)
     consts = mi.Float64(np.asarray(_light_constants(ts, light, kind), np.float64))
-    for a in range(0, len(sid), CHUNK_PIXELS):  # contiguous pixel ranges: plain copies in and out
-        b = min(len(sid), a + CHUNK_PIXELS)
-        P, N = mi.Float(pos[3 * a:3 * b]), mi.Float(nrm[3 * a:3 * b])
-        st, oc = _kernel(ts, kind, consts, P, N, mi.Int32(sid[a:b]), b - a)
-        state_flat[a:b] = st.numpy()
-        occ_flat[a:b] = oc.numpy()
-        del P, N, st, oc
+    for a in range(0, npx, CHUNK_PIXELS):  # contiguous pixel ranges
+        b = min(npx, a + CHUNK_PIXELS)
+        _kernel(ts, kind, consts, mi.Float(pos[3 * a:3 * b]), mi.Float(nrm[3 * a:3 * b]), mi.Int32(sid[a:b]),
+                b - a, whole, a)
+    state_flat, occ_flat = whole["state"].numpy(), whole["occ"].numpy()
+    state, occ = state_flat.reshape(shape), occ_flat.reshape(shape)
     pos, nrm = pos.reshape(-1, 3), nrm.reshape(-1, 3)
 
     def reference(rows, suspect: bool):
@@ -206,19 +212,36 @@ def light(ts, gb: GBuffer, light: Light) -> LightTruth:
     return LightTruth(state=state, occluder_distance=occ)
 
 
+# The light pass's states are BACKGROUND, FACING_AWAY, OUTSIDE, LIT and SHADOWED (its
+# _REDO entries are re-made before the neighbour test): among them only a lit/shadowed
+# pair XORs to LIT ^ SHADOWED, so one XOR tells a differing pair.
+_STATES = (BACKGROUND, FACING_AWAY, OUTSIDE, LIT, SHADOWED)
+_PAIR = LIT ^ SHADOWED
+assert [(a, b) for a in _STATES for b in _STATES if a ^ b == _PAIR] == [(LIT, SHADOWED), (SHADOWED, LIT)]
+
+
 def _suspects(state: np.ndarray) -> np.ndarray:
     """Flat indices of the traced pixels (LIT / SHADOWED) with a traced neighbour (of 8)
     whose lit/shadowed answer differs: `trace._differs_from_a_neighbour` on the
-    reference's blocked and traced images. The relation is symmetric, so four offsets
-    of one byte per pixel (0 untraced, 1 lit, 2 shadowed: a pair differs iff the
-    product is 2) mark both pixels of every pair (faster than a Dr.Jit kernel with eight
-    byte gathers per pixel: docs/benchmarks.md 1b, third pass)."""
+    reference's blocked and traced images. The relation is symmetric, so four forward
+    offsets of the flat state image (right, down-left, down, down-right) mark both
+    pixels of every pair; pairs that wrap from a row's end to the next row's start are
+    struck out. Contiguous one-byte passes, buffers reused: ~4 ms at 2048x1536 against
+    ~10 ms for 2-D slices (docs/benchmarks.md 1b, fourth pass)."""
     h, w = state.shape
-    code = (state == LIT).view(np.uint8) + 2 * (state == SHADOWED).view(np.uint8)
-    out = np.zeros((h, w), bool)
-    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):  # (j, i) and its neighbour (j + dy, i + dx)
-        i0, i1 = max(0, -dx), w - max(0, dx)
-        pair = (code[0:h - dy, i0:i1] * code[dy:h, i0 + dx:i1 + dx]) == 2
-        out[0:h - dy, i0:i1] |= pair
-        out[dy:h, i0 + dx:i1 + dx] |= pair
+    n = h * w
+    flat = np.ascontiguousarray(state).reshape(-1)
+    out = np.zeros(n, bool)
+    x = np.empty(n, np.uint8)
+    pair = x.view(bool)  # the XOR's buffer, overwritten by its own test
+    for k, wraps_at in ((1, w - 1), (w - 1, 0), (w, None), (w + 1, w - 1)):
+        if k <= 0 or k >= n:
+            continue
+        m = n - k  # pairs (p, p + k), p < m
+        np.bitwise_xor(flat[:m], flat[k:], out=x[:m])
+        np.equal(x[:m], _PAIR, out=pair[:m])
+        if wraps_at is not None:  # p in column wraps_at: its partner is in the wrong row
+            pair[wraps_at:m:w] = False
+        out[:m] |= pair[:m]
+        out[k:] |= pair[:m]
     return np.flatnonzero(out)

@@ -10,7 +10,7 @@ from shadowcheck.truth import trace
 from shadowcheck.truth.fast_light import _suspects
 
 
-@pytest.mark.parametrize("h, w", [(1, 1), (1, 7), (6, 1), (2, 2), (9, 13), (48, 64)])
+@pytest.mark.parametrize("h, w", [(1, 1), (1, 7), (6, 1), (2, 2), (3, 2), (2, 3), (9, 13), (48, 64)])
 @pytest.mark.parametrize("shadowed", [0.02, 0.5])
 def test_suspects_are_the_references_neighbour_test(h, w, shadowed):
     rng = np.random.default_rng(h * 100 + w)
