@@ -78,12 +78,20 @@ def _perspective_rays(ts, view, rows_idx, fused, consts=None):
     m = [[cst(4 * r + c) for c in range(3)] for r in range(3)]
     eye = [cst(4 * r + 3) for r in range(3)]
     tx, ty, ox, oy, wf, hf, near, far = (cst(12 + k) for k in range(8))
-    wi = U32(wf)
-    i, j = rows_idx % wi, rows_idx // wi
-    sx = (F64(i) + 0.5) / wf
-    sy = (F64(j) + 0.5) / hf
-    lx = (1.0 - 2.0 * (sx + ox)) * tx
-    ly = (1.0 - 2.0 * (sy + oy)) * ty
+    # lx depends on the column only, ly on the row only: tables of the film's columns
+    # and rows (the same operations on the same values) spare each ray two float64
+    # divisions, which cost as much as the rest of its set-up
+    col, row = F64(dr.arange(U32, view.width)), F64(dr.arange(U32, view.height))
+    lx_of = (1.0 - 2.0 * ((col + 0.5) / wf + ox)) * tx
+    ly_of = (1.0 - 2.0 * ((row + 0.5) / hf + oy)) * ty
+    dr.eval(lx_of, ly_of)
+    # row and column without an integer division (AVX has none: it runs lane by lane):
+    # (index + 1/2) / width lies at least 1/(2 width) from an integer, and the product
+    # with the rounded reciprocal is within 2^-51 (index + 1) / width of it
+    j = U32(dr.floor((F64(rows_idx) + 0.5) * (1.0 / wf)))
+    i = rows_idx - j * U32(wf)
+    lx = dr.gather(F64, lx_of, i)
+    ly = dr.gather(F64, ly_of, j)
     wx, wy, wz = (_world_dir(dr, m, lx, ly, r, fused) for r in range(3))
     per_z = dr.sqrt(wx * wx + wy * wy + wz * wz)
     d = [wx / per_z, wy / per_z, wz / per_z]
