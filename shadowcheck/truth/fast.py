@@ -138,23 +138,31 @@ CHUNK_PIXELS = 1 << 20
 def _hit_records(mi, buf, consts, d, t, prim, b1, b2):
     """The G-buffer of hits (float32 t, Int32 prim (-1: none), float32 barycentrics) of
     rays with float64 directions d: positions from float64 barycentrics on the float32
-    triangle, the face normal turned to the viewer, the eye distance, the shape id."""
+    triangle, the face normal turned to the viewer, the eye distance, the shape id.
+    A symbolic branch: SIMD packets of misses only (sky) skip the records' float64 work."""
     import drjit as dr
 
     F64, F32, U32, I32 = mi.Float64, mi.Float, mi.UInt32, mi.Int32
     hit = prim >= 0
-    pidx = U32(dr.select(hit, prim, 0))
-    c1, c2 = F64(b1), F64(b2)
-    v = [[F64(dr.gather(F32, buf["tri"], pidx * 9 + (3 * k + c), hit)) for c in range(3)] for k in range(3)]
-    pos = [(1.0 - c1 - c2) * v[0][c] + c1 * v[1][c] + c2 * v[2][c] for c in range(3)]
-    nrm = [dr.gather(F64, buf["nrm"], pidx * 3 + c, hit) for c in range(3)]
-    flip = (nrm[0] * d[0] + nrm[1] * d[1] + nrm[2] * d[2]) > 0.0
-    nrm = [dr.select(hit, F32(dr.select(flip, -x, x)), 0.0) for x in nrm]
-    rel = [pos[c] - dr.gather(F64, consts, U32(4 * c + 3)) for c in range(3)]  # view.eye = to_world[:3, 3]
-    depth = dr.select(hit, F32(dr.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])), dr.inf)
-    pos = [dr.select(hit, F32(x), dr.nan) for x in pos]
-    sid = dr.select(hit, dr.gather(I32, buf["ids"], pidx, hit), -1)
-    return depth, mi.Vector3f(*pos), mi.Vector3f(*nrm), sid
+
+    def records(d0, d1, d2, prim, b1, b2):
+        pidx = U32(dr.select(hit, prim, 0))
+        c1, c2 = F64(b1), F64(b2)
+        v = [[F64(dr.gather(F32, buf["tri"], pidx * 9 + (3 * k + c), hit)) for c in range(3)] for k in range(3)]
+        pos = [(1.0 - c1 - c2) * v[0][c] + c1 * v[1][c] + c2 * v[2][c] for c in range(3)]
+        nrm = [dr.gather(F64, buf["nrm"], pidx * 3 + c, hit) for c in range(3)]
+        flip = (nrm[0] * d0 + nrm[1] * d1 + nrm[2] * d2) > 0.0
+        nrm = [dr.select(hit, F32(dr.select(flip, -x, x)), 0.0) for x in nrm]
+        rel = [pos[c] - dr.gather(F64, consts, U32(4 * c + 3)) for c in range(3)]  # view.eye = to_world[:3, 3]
+        depth = dr.select(hit, F32(dr.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])), dr.inf)
+        pos = [dr.select(hit, F32(x), dr.nan) for x in pos]
+        sid = dr.select(hit, dr.gather(I32, buf["ids"], pidx, hit), -1)
+        return depth, mi.Vector3f(*pos), mi.Vector3f(*nrm), sid
+
+    def misses(d0, d1, d2, prim, b1, b2):  # what `records` gives a lane without a hit
+        return F32(dr.inf), mi.Vector3f(dr.nan), mi.Vector3f(0.0), I32(-1)
+
+    return dr.if_stmt(args=(d[0], d[1], d[2], prim, b1, b2), cond=hit, true_fn=records, false_fn=misses)
 
 
 def _store(dr, whole, rec, t, at):

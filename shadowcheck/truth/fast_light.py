@@ -100,61 +100,78 @@ def _kernel(ts, kind, consts, P, N, S, m: int, whole, a: int):
     i3 = dr.arange(U32, m) * 3
     p = [F64(dr.gather(F32, P, i3 + c)) for c in range(3)]
     n = [F64(dr.gather(F32, N, i3 + c)) for c in range(3)]
-    lp = [cst(c) for c in range(3)]
-    if kind.name == "directional":  # kind.to_light: -direction everywhere
-        tl = [-cst(3 + c) for c in range(3)]
-    else:  # point / spot: (L - p) / norm3(L - p)
-        v = [lp[c] - p[c] for c in range(3)]
-        dist = dr.sqrt((v[0] * v[0] + v[1] * v[1]) + v[2] * v[2])
-        tl = [v[c] / dist for c in range(3)]
-    terms = [n[c] * tl[c] for c in range(3)]
-    ndl = (terms[0] + terms[1]) + terms[2]
-    redo = dr.isnan(ndl) | (dr.abs(ndl) <= eps * (dr.abs(terms[0]) + dr.abs(terms[1]) + dr.abs(terms[2])))
     covered = S >= 0
-    redo &= covered
-    facing = ~(ndl > 0.0)
-    trace = covered & ~facing
-    state = dr.select(covered, dr.select(facing, U32(FACING_AWAY), U32(LIT)), U32(BACKGROUND))
-    if kind.name == "spot":  # kind.outside: ~(-(to_light @ axis) >= cos(cutoff))
-        ax = [cst(3 + c) * tl[c] for c in range(3)]
-        cos_angle = -((ax[0] + ax[1]) + ax[2])
-        cos_cut = cst(6)
-        near = dr.abs(cos_angle - cos_cut) <= eps * (dr.abs(ax[0]) + dr.abs(ax[1]) + dr.abs(ax[2]))
-        redo |= trace & (dr.isnan(cos_angle) | near)
-        outside = trace & ~(cos_angle >= cos_cut)
-        state = dr.select(outside, U32(OUTSIDE), state)
-        trace &= ~outside
-    # TruthScene._shadow_rays_of: origin off the surface, then the kind's shadow ray
-    amax = dr.maximum(dr.maximum(dr.abs(p[0]), dr.abs(p[1])), dr.abs(p[2]))
-    s = (ts.shadow_ray_base_ulps * ts.half_ulp) * amax
-    o = [p[c] + s * n[c] for c in range(3)]
-    if kind.name == "directional":  # kind.shadow_rays: to_light, reach
-        d = tl
-        maxt = cst(7)
-    else:  # (L - o) / norm3(L - o), length * (1 - end_rel)
-        dv = [lp[c] - o[c] for c in range(3)]
-        length = dr.sqrt((dv[0] * dv[0] + dv[1] * dv[1]) + dv[2] * dv[2])
-        d = [dv[c] / length for c in range(3)]
-        maxt = length * cst(8)
-    active = trace & ~redo
-    ray = mi.Ray3f(mi.Point3f(*(F32(c) for c in o)), mi.Vector3f(*(F32(c) for c in d)))
-    ray.maxt = F32(maxt)
-    pi = ts.mi_scene.ray_intersect_preliminary(ray, coherent=B(False), active=active)
-    t = F32(pi.t)
-    hit = active & dr.isfinite(t) & (maxt > 0.0)
-    prim = U32(dr.select(hit, I32(pi.prim_index), 0))
-    # TruthScene._through_receiver: |n_tri . (p - v0)| <= 2^-20 max(reach_tri, |p|_max)
-    fn = [dr.gather(F64, buf["nrm"], prim * 3 + c, hit) for c in range(3)]
-    pv = [fn[c] * (p[c] - dr.gather(F64, buf["v0"], prim * 3 + c, hit)) for c in range(3)]
-    off = dr.abs((pv[0] + pv[1]) + pv[2])
-    limit = (ts.shadow_ray_plane_ulps * ts.half_ulp) * dr.maximum(F64(dr.gather(F32, buf["reach"], prim, hit)), amax)
-    skip = hit & (off <= limit + eps * (dr.abs(pv[0]) + dr.abs(pv[1]) + dr.abs(pv[2])))
-    redo |= skip
-    blocked = hit & ~skip
-    t64 = F64(t)
-    e = [o[c] + t64 * d[c] - p[c] for c in range(3)]
-    occ = dr.select(blocked, F32(dr.sqrt((e[0] * e[0] + e[1] * e[1]) + e[2] * e[2])), dr.inf)
-    state = dr.select(blocked, U32(SHADOWED), state)
+
+    def receiver(S):  # a covered pixel: its state, occluder distance and redo flag
+        lp = [cst(c) for c in range(3)]
+        if kind.name == "directional":  # kind.to_light: -direction everywhere
+            tl = [-cst(3 + c) for c in range(3)]
+        else:  # point / spot: (L - p) / norm3(L - p)
+            v = [lp[c] - p[c] for c in range(3)]
+            dist = dr.sqrt((v[0] * v[0] + v[1] * v[1]) + v[2] * v[2])
+            tl = [v[c] / dist for c in range(3)]
+        terms = [n[c] * tl[c] for c in range(3)]
+        ndl = (terms[0] + terms[1]) + terms[2]
+        redo = dr.isnan(ndl) | (dr.abs(ndl) <= eps * (dr.abs(terms[0]) + dr.abs(terms[1]) + dr.abs(terms[2])))
+        facing = ~(ndl > 0.0)
+        trace = ~facing  # (lanes of this branch that are not covered get `background`'s values)
+        state = dr.select(facing, U32(FACING_AWAY), U32(LIT))
+        if kind.name == "spot":  # kind.outside: ~(-(to_light @ axis) >= cos(cutoff))
+            ax = [cst(3 + c) * tl[c] for c in range(3)]
+            cos_angle = -((ax[0] + ax[1]) + ax[2])
+            cos_cut = cst(6)
+            near = dr.abs(cos_angle - cos_cut) <= eps * (dr.abs(ax[0]) + dr.abs(ax[1]) + dr.abs(ax[2]))
+            redo |= trace & (dr.isnan(cos_angle) | near)
+            outside = trace & ~(cos_angle >= cos_cut)
+            state = dr.select(outside, U32(OUTSIDE), state)
+            trace &= ~outside
+        active = trace & ~redo
+
+        def traced(state, redo):
+            # TruthScene._shadow_rays_of: origin off the surface, then the kind's shadow ray
+            amax = dr.maximum(dr.maximum(dr.abs(p[0]), dr.abs(p[1])), dr.abs(p[2]))
+            s = (ts.shadow_ray_base_ulps * ts.half_ulp) * amax
+            o = [p[c] + s * n[c] for c in range(3)]
+            if kind.name == "directional":  # kind.shadow_rays: to_light, reach
+                d = tl
+                maxt = cst(7)
+            else:  # (L - o) / norm3(L - o), length * (1 - end_rel)
+                dv = [lp[c] - o[c] for c in range(3)]
+                length = dr.sqrt((dv[0] * dv[0] + dv[1] * dv[1]) + dv[2] * dv[2])
+                d = [dv[c] / length for c in range(3)]
+                maxt = length * cst(8)
+            ray = mi.Ray3f(mi.Point3f(*(F32(c) for c in o)), mi.Vector3f(*(F32(c) for c in d)))
+            ray.maxt = F32(maxt)
+            pi = ts.mi_scene.ray_intersect_preliminary(ray, coherent=B(False), active=active)
+            t = F32(pi.t)
+            hit = active & dr.isfinite(t) & (maxt > 0.0)
+            prim = U32(dr.select(hit, I32(pi.prim_index), 0))
+            # TruthScene._through_receiver: |n_tri . (p - v0)| <= 2^-20 max(reach_tri, |p|_max)
+            fn = [dr.gather(F64, buf["nrm"], prim * 3 + c, hit) for c in range(3)]
+            pv = [fn[c] * (p[c] - dr.gather(F64, buf["v0"], prim * 3 + c, hit)) for c in range(3)]
+            off = dr.abs((pv[0] + pv[1]) + pv[2])
+            limit = (ts.shadow_ray_plane_ulps * ts.half_ulp) * dr.maximum(F64(dr.gather(F32, buf["reach"], prim, hit)), amax)
+            skip = hit & (off <= limit + eps * (dr.abs(pv[0]) + dr.abs(pv[1]) + dr.abs(pv[2])))
+            blocked = hit & ~skip
+            t64 = F64(t)
+            e = [o[c] + t64 * d[c] - p[c] for c in range(3)]
+            occ = dr.select(blocked, F32(dr.sqrt((e[0] * e[0] + e[1] * e[1]) + e[2] * e[2])), dr.inf)
+            return dr.select(blocked, U32(SHADOWED), state), occ, redo | skip
+
+        def untraced(state, redo):  # what `traced` gives a lane that is not active
+            return state, F32(dr.inf), redo
+
+        # A symbolic branch: SIMD packets with no traced receiver (outside a spot's cone,
+        # facing away, background: ~half of a spot light's packets) skip the shadow ray's
+        # float64 set-up, the trace and the receiver-plane test.
+        state, occ, redo = dr.if_stmt(args=(state, redo), cond=active, true_fn=traced, false_fn=untraced)
+        return state, occ, redo
+
+    def background(S):  # what `receiver` gives a pixel without a surface
+        return U32(BACKGROUND), F32(dr.inf), B(False)
+
+    # Symbolic branches (as `traced`): packets of background pixels skip everything
+    state, occ, redo = dr.if_stmt(args=(S,), cond=covered, true_fn=receiver, false_fn=background)
     state = U8(dr.select(redo, U32(_REDO), state))
     at = dr.arange(U32, m) + dr.opaque(U32, a)  # opaque: one compiled kernel for every chunk
     dr.scatter(whole["state"], state, at)
