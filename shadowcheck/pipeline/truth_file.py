@@ -18,8 +18,9 @@ names the scene, its content hash, the sensor, the film, the lights, the truth v
 the versions that made it (`"position_frame": "world"`). `load_truth` hands the pipeline
 the scene frame back (float32 of world - origin). Files of the `truth` command from before
 (an `origin` but no `metadata`) hold scene-frame positions and are read as they were.
-Reference-store entries carry neither: their bytes, and the store's truth version, are
-unchanged (a hard light's arrays are exactly what they always were).
+Reference-store entries carry neither: their arrays, and the store's truth version, are
+unchanged (a hard light's arrays are exactly what they always were; entries written by
+older versions, at zlib's default level, read the same).
 """
 
 from __future__ import annotations
@@ -80,23 +81,24 @@ def truth_arrays(truth: Truth, *, origin=None, metadata: dict | None = None) -> 
     frame's place in world coordinates; with `metadata` (the `truth` command's file) `position`
     becomes float64 world coordinates and the metadata is stored as JSON."""
     gb = truth.gbuffer
-    position = gb.position.astype(np.float32)
+    # np.asarray: no copy of an image that has its dtype already (a 4096x3072 G-buffer is 400 MB)
+    position = np.asarray(gb.position, np.float32)
     if metadata is not None:
         if origin is None:
             raise ValueError("a truth file with metadata needs the origin (its positions are world coordinates)")
-        position = position.astype(np.float64) + np.asarray(origin, np.float64).reshape(3)
+        position = np.add(position, np.asarray(origin, np.float64).reshape(3), dtype=np.float64)
     arrays = {
-        "depth": gb.depth.astype(np.float32),
+        "depth": np.asarray(gb.depth, np.float32),
         "position": position,
-        "normal": gb.normal.astype(np.float32),
-        "shape_id": gb.shape_id.astype(np.int32),
+        "normal": np.asarray(gb.normal, np.float32),
+        "shape_id": np.asarray(gb.shape_id, np.int32),
     }
     for j, lt in truth.lights.items():
         if isinstance(lt, SoftLightTruth):
             arrays.update(_area_arrays(j, lt))
             continue
-        arrays[f"state_{j}"] = lt.state.astype(np.uint8)
-        arrays[f"occluder_distance_{j}"] = lt.occluder_distance.astype(np.float32)
+        arrays[f"state_{j}"] = np.asarray(lt.state, np.uint8)
+        arrays[f"occluder_distance_{j}"] = np.asarray(lt.occluder_distance, np.float32)
     if truth.ao is not None:
         arrays["ao"] = truth.ao.ao.astype(np.float32)
         arrays["ao_stderr"] = truth.ao.stderr.astype(np.float32)
@@ -109,9 +111,24 @@ def truth_arrays(truth: Truth, *, origin=None, metadata: dict | None = None) -> 
     return arrays
 
 
+#: zlib level of the .npz members. np.savez_compressed uses zlib's default (6); level 1 is
+#: ~3x faster for ~5 % more bytes (a 4096x3072 truth file: 8.7 -> 2.9 s of compression,
+#: 88 -> 92 MB; docs/benchmarks.md 1b), and compression was most of a large `truth` run.
+NPZ_LEVEL = 1
+
+
+def write_npz(f, arrays: dict[str, np.ndarray]) -> None:
+    """np.savez_compressed(f, **arrays) at NPZ_LEVEL: a zip of .npy members (np.load reads it)."""
+    with zipfile.ZipFile(f, mode="w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_LEVEL,
+                         allowZip64=True) as zf:
+        for name, a in arrays.items():
+            with zf.open(f"{name}.npy", mode="w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(a), allow_pickle=False)
+
+
 def save_truth(path: Path, truth: Truth, *, origin=None, metadata: dict | None = None) -> None:
     arrays = truth_arrays(truth, origin=origin, metadata=metadata)
-    write_atomic(path, lambda f: np.savez_compressed(f, **arrays))
+    write_atomic(path, lambda f: write_npz(f, arrays))
 
 
 def file_metadata(arrays: dict) -> dict | None:

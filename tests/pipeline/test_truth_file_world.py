@@ -116,3 +116,35 @@ def test_older_truth_files_and_store_entries_read_as_before(tmp_path):
     truth_file.save_truth(tmp_path / "entry.npz", truth)
     np.testing.assert_array_equal(truth_file.load_truth(tmp_path / "entry.npz").gbuffer.position, pos)
     assert truth_file.read_metadata(tmp_path / "entry.npz") is None
+
+
+def test_npz_members_are_deflated_at_the_fast_level_and_read_back_exactly(tmp_path):
+    """write_npz is np.savez_compressed at zlib level NPZ_LEVEL: every member deflated, every
+    array back bit for bit (nan, inf and extreme values too), and a store entry written by
+    np.savez_compressed itself (older versions) reads the same."""
+    import zipfile
+    import zlib
+
+    rng = np.random.default_rng(3)
+    arrays = {"depth": np.where(rng.random((48, 64)) < 0.1, np.inf, rng.random((48, 64))).astype(np.float32),
+              "position": rng.normal(size=(48, 64, 3)) * 1e6,
+              "state_0": rng.integers(0, 5, (48, 64)).astype(np.uint8),
+              "nan": np.full(7, np.nan, np.float32),
+              "metadata": np.array(json.dumps({"a": 1}))}
+    new, old = tmp_path / "new.npz", tmp_path / "old.npz"
+    with open(new, "wb") as f:
+        truth_file.write_npz(f, arrays)
+    np.savez_compressed(old, **arrays)
+    with zipfile.ZipFile(new) as zf:
+        assert sorted(zf.namelist()) == sorted(f"{k}.npy" for k in arrays)
+        assert all(info.compress_type == zipfile.ZIP_DEFLATED for info in zf.infolist())
+        raw = zf.read("position.npy")
+        info = zf.getinfo("position.npy")
+    # the level: position's deflated size is what zlib level NPZ_LEVEL makes of its .npy bytes
+    level = zlib.compressobj(truth_file.NPZ_LEVEL, zlib.DEFLATED, -15)
+    assert info.compress_size == len(level.compress(raw) + level.flush())
+    for path in (new, old):
+        with np.load(path, allow_pickle=False) as d:
+            assert sorted(d.files) == sorted(arrays)
+            for k, a in arrays.items():
+                assert d[k].dtype == a.dtype and np.array_equal(d[k], a, equal_nan=a.dtype.kind == "f")
