@@ -25,8 +25,12 @@ older versions, at zlib's default level, read the same).
 
 from __future__ import annotations
 
+import collections
 import json
+import os
 import zipfile
+import zlib
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -115,15 +119,60 @@ def truth_arrays(truth: Truth, *, origin=None, metadata: dict | None = None) -> 
 #: ~3x faster for ~5 % more bytes (a 4096x3072 truth file: 8.7 -> 2.9 s of compression,
 #: 88 -> 92 MB; docs/benchmarks.md 1b), and compression was most of a large `truth` run.
 NPZ_LEVEL = 1
+#: Bytes per deflate block: large members are deflated block by block on a thread pool.
+NPZ_BLOCK = 1 << 22
+
+
+class _ParallelDeflate:
+    """A compressor for zipfile's member writer that deflates blocks on a thread pool (zlib
+    releases the GIL). Each block is a raw deflate segment ended by a sync flush, so the
+    segments concatenate into one deflate stream (as pigz does), closed by an empty final
+    block; blocks come back in order, at most `depth` in flight."""
+
+    def __init__(self, pool, depth: int):
+        self.pool, self.depth, self.pending = pool, depth, collections.deque()
+
+    @staticmethod
+    def _block(data) -> bytes:
+        c = zlib.compressobj(NPZ_LEVEL, zlib.DEFLATED, -15)
+        return c.compress(data) + c.flush(zlib.Z_SYNC_FLUSH)
+
+    def compress(self, data) -> bytes:
+        self.pending.append(self.pool.submit(self._block, data))
+        done = []
+        while self.pending and (self.pending[0].done() or len(self.pending) > self.depth):
+            done.append(self.pending.popleft().result())
+        return b"".join(done)
+
+    def flush(self) -> bytes:
+        done = [f.result() for f in self.pending]
+        self.pending.clear()
+        return b"".join(done) + zlib.compressobj(NPZ_LEVEL, zlib.DEFLATED, -15).flush(zlib.Z_FINISH)
 
 
 def write_npz(f, arrays: dict[str, np.ndarray]) -> None:
-    """np.savez_compressed(f, **arrays) at NPZ_LEVEL: a zip of .npy members (np.load reads it)."""
-    with zipfile.ZipFile(f, mode="w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_LEVEL,
-                         allowZip64=True) as zf:
+    """np.savez_compressed(f, **arrays) at NPZ_LEVEL: a zip of .npy members (np.load reads
+    it). Numeric members larger than a block are deflated in parallel blocks; the small
+    ones (and any other dtype) through zipfile's own compressor."""
+    workers = max(1, min(8, os.cpu_count() or 1))
+    with ThreadPoolExecutor(max_workers=workers) as pool, \
+            zipfile.ZipFile(f, mode="w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_LEVEL,
+                            allowZip64=True) as zf:
         for name, a in arrays.items():
+            a = np.asanyarray(a)
             with zf.open(f"{name}.npy", mode="w", force_zip64=True) as member:
-                np.lib.format.write_array(member, np.asanyarray(a), allow_pickle=False)
+                big = a.nbytes > NPZ_BLOCK and a.dtype.kind in "biuf" and hasattr(member, "_compressor")
+                if not big:
+                    np.lib.format.write_array(member, a, allow_pickle=False)
+                    continue
+                # zipfile computes the CRC and sizes from what is written; only the deflating
+                # is handed to the pool (its member writer's one compressor attribute)
+                member._compressor = _ParallelDeflate(pool, 2 * workers)
+                a = np.ascontiguousarray(a)
+                np.lib.format.write_array_header_1_0(member, np.lib.format.header_data_from_array_1_0(a))
+                flat = a.reshape(-1).view(np.uint8)
+                for start in range(0, flat.size, NPZ_BLOCK):
+                    member.write(flat[start:start + NPZ_BLOCK])
 
 
 def save_truth(path: Path, truth: Truth, *, origin=None, metadata: dict | None = None) -> None:

@@ -118,31 +118,37 @@ def test_older_truth_files_and_store_entries_read_as_before(tmp_path):
     assert truth_file.read_metadata(tmp_path / "entry.npz") is None
 
 
-def test_npz_members_are_deflated_at_the_fast_level_and_read_back_exactly(tmp_path):
+@pytest.mark.parametrize("block", [1 << 22, 4096, 1000])
+def test_npz_members_are_deflated_at_the_fast_level_and_read_back_exactly(tmp_path, monkeypatch, block):
     """write_npz is np.savez_compressed at zlib level NPZ_LEVEL: every member deflated, every
-    array back bit for bit (nan, inf and extreme values too), and a store entry written by
+    array back bit for bit (nan, inf, extreme values, a 0-d string), whether members go
+    through zipfile's compressor (one block) or through parallel blocks (smaller blocks than
+    the members, and a block size that is no multiple of the items); a file written by
     np.savez_compressed itself (older versions) reads the same."""
     import zipfile
     import zlib
 
+    monkeypatch.setattr(truth_file, "NPZ_BLOCK", block)
     rng = np.random.default_rng(3)
     arrays = {"depth": np.where(rng.random((48, 64)) < 0.1, np.inf, rng.random((48, 64))).astype(np.float32),
               "position": rng.normal(size=(48, 64, 3)) * 1e6,
               "state_0": rng.integers(0, 5, (48, 64)).astype(np.uint8),
               "nan": np.full(7, np.nan, np.float32),
+              "fortran": np.asfortranarray(rng.random((30, 20))),
               "metadata": np.array(json.dumps({"a": 1}))}
     new, old = tmp_path / "new.npz", tmp_path / "old.npz"
     with open(new, "wb") as f:
         truth_file.write_npz(f, arrays)
     np.savez_compressed(old, **arrays)
     with zipfile.ZipFile(new) as zf:
+        assert zf.testzip() is None  # every member's CRC checks
         assert sorted(zf.namelist()) == sorted(f"{k}.npy" for k in arrays)
         assert all(info.compress_type == zipfile.ZIP_DEFLATED for info in zf.infolist())
         raw = zf.read("position.npy")
         info = zf.getinfo("position.npy")
-    # the level: position's deflated size is what zlib level NPZ_LEVEL makes of its .npy bytes
-    level = zlib.compressobj(truth_file.NPZ_LEVEL, zlib.DEFLATED, -15)
-    assert info.compress_size == len(level.compress(raw) + level.flush())
+    if block > len(raw):  # one block: exactly what zlib level NPZ_LEVEL makes of the .npy bytes
+        level = zlib.compressobj(truth_file.NPZ_LEVEL, zlib.DEFLATED, -15)
+        assert info.compress_size == len(level.compress(raw) + level.flush())
     for path in (new, old):
         with np.load(path, allow_pickle=False) as d:
             assert sorted(d.files) == sorted(arrays)
