@@ -75,12 +75,15 @@ def ao_raster(scene: Scene, view: View, config: SSAOConfig, gl=None, *, timing_f
         return timed_frames(frame, timing_frames)
 
 
-def noise_floor(truth_gb: GBuffer, truth: AOTruth, truth_b: AOTruth, raster: AORaster) -> dict:
+def noise_floor(truth_gb: GBuffer, truth: AOTruth, truth_b: AOTruth, raster_gb: GBuffer, scored: np.ndarray) -> dict:
     """The noise floor of each AO metric of NOISE_FLOOR_KEYS: the metric of a second,
     independent truth estimate (`truth_b`: another seed, the same sample count) against
-    the first, on the pixels the raster is scored on. A technique's score cannot be told
-    apart from the truth's own noise within its floor (docs/metrics.md, "Noise floors")."""
-    floor, _ = ao_metrics(truth.ao, truth_b.ao, truth_gb, raster_gb=raster.gbuffer)
+    the first, on the pixels the technique is scored on (where `raster_gb` sees the truth's
+    surface and the technique's AO image `scored` has a value). A technique's score cannot
+    be told apart from the truth's own noise within its floor (docs/metrics.md, "Noise
+    floors"). The `ao` command's SSAO and `score --ao`'s engine image both use it."""
+    second = np.where(np.isfinite(scored), truth_b.ao, np.nan)
+    floor, _ = ao_metrics(truth.ao, second, truth_gb, raster_gb=raster_gb)
     return {k: floor[k] for k in NOISE_FLOOR_KEYS}
 
 
@@ -120,7 +123,7 @@ def result_record(scene: Scene, sensor: int, view: View, ssao: SSAOConfig, truth
         **run_provenance(info, raster),
     }
     if truth_b is not None:
-        record["truth"]["noise_floor"] = noise_floor(truth_gb, truth, truth_b, raster)
+        record["truth"]["noise_floor"] = noise_floor(truth_gb, truth, truth_b, raster.gbuffer, raster.ao)
         record["truth"]["noise_floor_seed"] = int(truth_b.seed)
         record["truth"]["noise_floor_rule"] = NOISE_FLOOR_RULE
     record["timing"]["ssao_s"] = float(sum(v for k, v in raster.timings.items() if k != "gbuffer"))

@@ -38,7 +38,7 @@ from shadowcheck.pipeline.engine_image import EngineImage, check_image, read_ima
 from shadowcheck.pipeline.reference_store import ReferenceStore
 from shadowcheck.pipeline.shadow import (HARD_SOFT_REFERENCE, SOFT_STATE_NAMES, hard_soft_metrics, raster_light,
                                          run_header, score_warnings, soft_images, soft_truth, truth_summary)
-from shadowcheck.pipeline.truth_cache import TruthInfo, ao_truth, shadow_truth
+from shadowcheck.pipeline.truth_cache import TruthInfo, ao_truth, join_warnings, shadow_truth
 from shadowcheck.pipeline.views import camera_matrices
 from shadowcheck.provenance import machine, package_versions
 
@@ -253,7 +253,15 @@ def _engine_ao(scene, view, truth_gb, inputs, ao_config, store, use_cache, exclu
     """The AO metrics of the engine's AO buffer against the AO truth (`ao_metrics`)."""
     image = read_image(inputs.ao, channel=inputs.ao_channel, flag="--ao-channel")
     engine = _oriented(check_image(image, (view.height, view.width), flag="--ao"), inputs)
+    from shadowcheck.model.buffers import rms_stderr
+    from shadowcheck.model.options import AO_TRUTH_TARGET_STDERR
+    from shadowcheck.pipeline.ao import NOISE_FLOOR_RULE, noise_floor
+    from shadowcheck.pipeline.shadow import second_seed
+
     ao_gb, truth, info = ao_truth(scene, view, ao_config, store=store, use_cache=use_cache)
+    # the noise floors' second estimate, as the `ao` command makes it (its own store entry)
+    _, truth_b, info_b = ao_truth(scene, view, ao_config.replace(seed=second_seed(ao_config.seed), samples=truth.samples),
+                                  store=store, use_cache=use_cache)
     engine = np.where(ao_gb.covered, engine, np.nan)
     raster_gb = ao_gb if excluded is None else replace(ao_gb, shape_id=np.where(excluded, -2, ao_gb.shape_id).astype(np.int32))
     metrics, pixel_images = ao_metrics(truth.ao, engine, ao_gb, raster_gb=raster_gb, truth_stderr=truth.stderr)
@@ -261,9 +269,15 @@ def _engine_ao(scene, view, truth_gb, inputs, ao_config, store, use_cache, exclu
     record = {"image": image.describe(), "config": ao_config.as_dict(), "metrics": metrics,
               "truth": {"radius": truth.radius, "samples": truth.samples, "seed": ao_config.seed,
                         "mean_stderr": float(se.mean()) if se.size else float("nan"),
-                        "max_stderr": float(se.max()) if se.size else float("nan")},
-              "truth_key": info.key, "truth_cached": info.cached, "truth_s": info.seconds}
-    return record, {"truth": truth, "engine": engine, "pixel_images": pixel_images, "warning": info.warning}
+                        "max_stderr": float(se.max()) if se.size else float("nan"),
+                        "target_stderr": AO_TRUTH_TARGET_STDERR if ao_config.samples is None else None,
+                        "rms_stderr": rms_stderr(truth),
+                        "noise_floor": noise_floor(ao_gb, truth, truth_b, raster_gb, engine),
+                        "noise_floor_seed": int(truth_b.seed), "noise_floor_rule": NOISE_FLOOR_RULE},
+              "truth_key": info.key, "truth_key_noise_floor": info_b.key, "truth_cached": info.cached and info_b.cached,
+              "truth_s": info.seconds + info_b.seconds}
+    return record, {"truth": truth, "engine": engine, "pixel_images": pixel_images,
+                    "warning": join_warnings(info.warning, info_b.warning)}
 
 
 def run_score(scene: Scene, view: View, light: Light, inputs: EngineInputs, *, sensor: int,

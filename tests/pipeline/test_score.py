@@ -153,6 +153,15 @@ def test_ao_round_trip(spot_run, gl_session, tmp_path):
     for key in ("ssim", "rmse", "mean_bias", "rmse_edges", "rmse_interior", "evaluated_pixels"):
         assert scored.record["ao"]["metrics"][key] == ao_run.record["metrics"][key], key
     assert scored.record["ao"]["truth"]["samples"] == 32
+    # the noise floors: the same second estimate on the same pixels as the ao run's (issue 16 item 2)
+    floor, ref = scored.record["ao"]["truth"]["noise_floor"], ao_run.record["truth"]["noise_floor"]
+    assert floor == ref
+    assert scored.record["ao"]["truth"]["noise_floor_seed"] == ao_run.record["truth"]["noise_floor_seed"] != truth.seed
+    # two independent 32-sample estimates: RMSE ~ sqrt(2) x the RMS standard error, SSIM below 1
+    rms = scored.record["ao"]["truth"]["rms_stderr"]
+    assert 0.75 * np.sqrt(2.0) * rms < floor["rmse"] < 1.33 * np.sqrt(2.0) * rms
+    assert 0.0 < floor["ssim"] < 1.0
+    assert scored.record["ao"]["truth_key_noise_floor"] == ao_run.record["truth_key_noise_floor"]
 
 
 # ----------------------------------------------------------------- misregistration (item 3)
