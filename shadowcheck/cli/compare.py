@@ -50,7 +50,8 @@ def compare(scene, sensor, width, height, no_cache, reference_dir, light_index, 
         from shadowcheck.cli.compare_path import compare_path
 
         return compare_path(sc, view, light, config, path_file, sensor=sensor, reference_dir=reference_dir,
-                            no_cache=no_cache, json_path=json_path, out_dir=out_dir, force=force)
+                            no_cache=no_cache, json_path=json_path, out_dir=out_dir, force=force,
+                            timing_frames=timing_frames)
     if light.kind == "area":
         require_proxy_applicable(config.method, light, raster_light(sc, light, light_model))  # before any tracing
     else:

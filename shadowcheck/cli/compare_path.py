@@ -7,20 +7,21 @@ from shadowcheck.catalogue import require_applicable
 from shadowcheck.cli.common import finish_run
 from shadowcheck.console import _fmt, make_console
 from shadowcheck.metrics import names as metric_names
+from shadowcheck.model.options import TIMING_FRAMES
 from shadowcheck.pipeline.path import run_path
 from shadowcheck.pipeline.path_file import read_path
 from shadowcheck.pipeline.reference_store import ReferenceStore
 
 
 def compare_path(scene, view, light, config, path_file, *, sensor, reference_dir, no_cache, json_path, out_dir,
-                 force) -> None:
+                 force, timing_frames: int = TIMING_FRAMES) -> None:
     """Read the path (exit 2 on a bad file, before anything is traced), run it, print the
     summary, write --json (one object: `frames` and the path `metrics`) and --out."""
     path = read_path(path_file)
     if light.kind != "area":
         require_applicable(config.method, light, "--method")  # as the flag spells it, before anything is traced
     run = run_path(scene, view, light, config, path, sensor=sensor, store=ReferenceStore(reference_dir),
-                   use_cache=not no_cache, keep_frames=out_dir is not None)
+                   use_cache=not no_cache, keep_frames=out_dir is not None, timing_frames=timing_frames)
     finish_run(run, print_path, command="compare --path", json_path=json_path, out_dir=out_dir, force=force)
 
 
@@ -45,5 +46,7 @@ def print_path(record: dict) -> None:
     for name in PATH_METRICS:
         m = metric_names.metric(name)
         table.add_row(m.short, _fmt(record["metrics"].get(name)), m.unit)
+    table.add_row("raster time", f"{t['raster_s'] * 1e3:.2f} ms",
+                  f"sum over the path's frames, each the median of {t['frames']} draws")
     table.add_row("frames per second", _fmt(t["frames_per_second"]), f"truth cached: {_fmt(t['truth_cached'])}")
     console.print(table)

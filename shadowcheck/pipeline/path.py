@@ -15,12 +15,17 @@ Per frame f (its view from `path_file.CameraPath.views`):
    frame f does not see (`flicker.visible_in` against its truth depth) is skipped there
    and counted.
 
+Each frame's raster (both resolves) is timed as `compare` times one: one warm-up draw,
+then the median of `timing_frames` draws (`pipeline.frames`); the frame's `timing` has
+the median, min and max, the path's `raster_s` is the sum of the frames' medians.
+
 One GL context and one `RasterScene` serve the whole path. A static scene is assumed
 (the light does not move): the truth at a fixed point is then the same in every frame.
 """
 
 from __future__ import annotations
 
+import statistics
 import time
 from dataclasses import dataclass, field, replace
 
@@ -31,7 +36,9 @@ from shadowcheck.errors import InputError
 from shadowcheck.jsonio import finite
 from shadowcheck.metrics.flicker import flicker_metrics, visible_in
 from shadowcheck.model.buffers import LIT, SHADOWED, GBuffer, LightTruth
+from shadowcheck.model.options import TIMING_FRAMES
 from shadowcheck.model.scene import Light, Scene, View
+from shadowcheck.pipeline.frames import timed_frames
 from shadowcheck.pipeline.path_file import CameraPath
 from shadowcheck.pipeline.path_images import draw_path_images, flipbook_frame
 from shadowcheck.pipeline.reference_store import ReferenceStore
@@ -91,7 +98,8 @@ def frame_summary(path: CameraPath, f: int) -> dict:
 
 
 def run_path(scene: Scene, base_view: View, light: Light, config: ShadowConfig, path: CameraPath, *, sensor: int,
-             store: ReferenceStore | None, use_cache: bool = True, gl=None, keep_frames: bool = False) -> PathRun:
+             store: ReferenceStore | None, use_cache: bool = True, gl=None, keep_frames: bool = False,
+             timing_frames: int = TIMING_FRAMES) -> PathRun:
     """Score `config` along `path` (module docstring). base_view: the sensor as `select`
     returns it (film size and clip planes). keep_frames: keep every frame's flip-book image
     (truth | raster | error, small RGB; not the buffers). A method that does not apply to
@@ -110,7 +118,7 @@ def run_path(scene: Scene, base_view: View, light: Light, config: ShadowConfig, 
     if gl is None:
         with gl_context() as own:
             return run_path(scene, base_view, light, config, path, sensor=sensor, store=store, use_cache=use_cache,
-                            gl=own, keep_frames=keep_frames)
+                            gl=own, keep_frames=keep_frames, timing_frames=timing_frames)
     start = time.perf_counter()
     frames, warnings, kept = [], [], []
     values = []  # per frame: visibility at the flicker points (nan: hidden or not evaluated)
@@ -126,8 +134,15 @@ def run_path(scene: Scene, base_view: View, light: Light, config: ShadowConfig, 
                 points = flicker_points(truth_gb, truth_light)
                 ref_gb = point_gbuffer(truth_gb, points)
                 positions = truth_gb.position[points].astype(np.float64)
-            at_points = Lookup(ref_gb)  # the same maps (one shadow pass), looked up at the fixed points
-            raster = renderer.shadow(view, light, config, lookups=[at_points])
+            lookups = []  # per draw: the same maps (one shadow pass) looked up at the fixed points
+
+            def draw():
+                lookups.append(Lookup(ref_gb))
+                return renderer.shadow(view, light, config, lookups=[lookups[-1]])
+
+            raster = timed_frames(draw, timing_frames)
+            at_points = lookups[-1]
+            flicker_s = statistics.median(lk.seconds for lk in lookups[1:])  # the warm-up draw left out
             record, _ = result_record(scene, sensor, view, light, config, truth_gb, truth_light, raster, info)
             warnings += [f"frame {f}: {w}" for w in coverage_warnings(scene, truth_gb, truth_light, raster)]
             seen = visible_in(view, truth_gb.depth, positions)
@@ -135,13 +150,14 @@ def run_path(scene: Scene, base_view: View, light: Light, config: ShadowConfig, 
             values.append(np.where(seen, v, np.nan))
             truth_s += info.seconds
             cached &= info.cached
-            raster_s += float(sum(raster.timings.values())) + at_points.seconds
+            raster_s += raster.frame_times.raster_s + flicker_s
+            t = record["timing"]
             frames.append({**frame_summary(path, f), **{k: record[k] for k in FRAME_KEYS},
                            "texel_utilisation": record["shadow_maps"]["texel_utilisation"],
                            "flicker_points_visible": int(seen.sum()), "flicker_points_hidden": int((~seen).sum()),
                            "timing": {"truth_s": info.seconds, "truth_cached": info.cached,
-                                      "raster_s": float(sum(raster.timings.values())),
-                                      "flicker_raster_s": at_points.seconds}})
+                                      **{k: t[k] for k in ("raster_s", "raster_s_min", "raster_s_max", "frames")},
+                                      "flicker_raster_s": flicker_s}})
             if keep_frames:
                 kept.append(flipbook_frame(light, truth_gb, truth_light, raster))
             device, timer = raster.device, raster.timer
@@ -177,7 +193,8 @@ def run_path(scene: Scene, base_view: View, light: Light, config: ShadowConfig, 
         "reference_frame": 0,
         "metrics": metrics,
         "frames": frames,
-        "timing": {"truth_s": truth_s, "truth_cached": cached, "raster_s": raster_s, "path_s": seconds,
+        "timing": {"truth_s": truth_s, "truth_cached": cached, "raster_s": raster_s, "frames": int(timing_frames),
+                   "path_s": seconds,
                    "frames_per_second": len(views) / seconds if seconds > 0 else None, "timer": timer,
                    "device": device},
         "machine": machine(),

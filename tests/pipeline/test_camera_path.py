@@ -197,8 +197,9 @@ def test_a_camera_that_does_not_move_gives_flicker_exactly_zero(gl_session, long
     scene, view, light = long_view
     still = replace(static_path(moving), frames=3)  # three frames of the first keyframe
     for kw in STATIC_CONFIGS:
+        # timing_frames=1: these tests are about the images, not the clock (test_path_frames_are_timed_...)
         run = run_path(scene, view, light, ShadowConfig(resolution=512, **kw), still, sensor=0, store=store,
-                       gl=gl_session)
+                       gl=gl_session, timing_frames=1)
         m = run.record["metrics"]
         assert m["flicker_pairs"] > 1000, kw  # two pairs of frames over thousands of points
         assert (m["flicker_toggle_rate"], m["flicker_mean_abs_delta"], m["flicker_temporal_std"]) == (0.0, 0.0, 0.0), kw
@@ -235,9 +236,9 @@ def test_the_truth_at_the_fixed_points_is_exactly_constant(long_view, store, mov
 def test_snapped_sphere_fit_flickers_at_least_5x_less_than_the_tight_fit(gl_session, long_view, store, moving):
     scene, view, light = long_view
     base = ShadowConfig(method="pssm", cascades=4, resolution=1024)
-    tight = run_path(scene, view, light, base, moving, sensor=0, store=store, gl=gl_session).record
+    tight = run_path(scene, view, light, base, moving, sensor=0, store=store, gl=gl_session, timing_frames=1).record
     stable = run_path(scene, view, light, base.replace(cascade_fit="sphere", snap_texels=True), moving, sensor=0,
-                      store=store, gl=gl_session).record
+                      store=store, gl=gl_session, timing_frames=1).record
     t, s = tight["metrics"]["flicker_toggle_rate"], stable["metrics"]["flicker_toggle_rate"]
     assert t > 0.005 and 5 * s <= t, (t, s)
     # ... measured on the same points, and the error per frame stays in view beside it
@@ -263,6 +264,28 @@ def test_compare_path_json_is_one_object_with_frames_and_path_metrics(tmp_path, 
     code, _, err = run_cli(["compare", LONG_VIEW, "--path", p, "--width", "64", "--height", "48", "--method", "pssm",
                             "--resolution", "256", "--reference", str(store.root), "--json", str(out)])
     assert code == 0 and json.loads(out.read_text())["timing"]["truth_cached"] is True
+
+
+def test_path_frames_are_timed_as_compare_times_one(gl_session, long_view, store, moving):
+    """Each frame's raster: a warm-up draw, then the median of timing_frames draws (issue 16
+    item 3), min <= median <= max; the path's raster_s is the sum of the frames' medians and
+    their flicker resolves; the images do not depend on how many draws were timed."""
+    scene, view, light = long_view
+    path = replace(moving, frames=3)
+    config = ShadowConfig(method="pssm", cascades=3, resolution=512)
+    runs = {n: run_path(scene, view, light, config, path, sensor=0, store=store, gl=gl_session, timing_frames=n).record
+            for n in (1, 4)}
+    rec = runs[4]
+    assert rec["timing"]["frames"] == 4 and runs[1]["timing"]["frames"] == 1
+    for fr in rec["frames"]:
+        t = fr["timing"]
+        assert t["frames"] == 4
+        assert 0.0 < t["raster_s_min"] <= t["raster_s"] <= t["raster_s_max"]
+        assert t["flicker_raster_s"] > 0.0
+    total = sum(fr["timing"]["raster_s"] + fr["timing"]["flicker_raster_s"] for fr in rec["frames"])
+    assert rec["timing"]["raster_s"] == pytest.approx(total, rel=1e-12)
+    assert rec["metrics"] == runs[1]["metrics"]
+    assert [fr["metrics"] for fr in rec["frames"]] == [fr["metrics"] for fr in runs[1]["frames"]]
 
 
 @pytest.mark.parametrize("filt", ["hard", "pcss", "vsm"])
