@@ -130,8 +130,10 @@ def _pick_ray_form(ts, view, consts=None):
     return None
 
 
-# Pixels per chunk (a power of two): bounds the Dr.Jit working set (~110 bytes per pixel in
-# flight: float32 rays, hits, the G-buffer before its copy into numpy).
+# Pixels per chunk (a power of two): bounds the Dr.Jit working set beyond the whole-image
+# results (12 bytes per pixel of the chunk: the hits' triangle and barycentrics, kept for
+# its leak repair). 2^18 would save ~15 B/px at 1024x768 and cost 10-20 % of the G-buffer's
+# time (a repair and its sync per chunk).
 CHUNK_PIXELS = 1 << 20
 
 
@@ -241,9 +243,9 @@ def gbuffer(ts, view) -> GBuffer:
         b1 = dr.select(valid, F32(pi.prim_uv.x), 0.0)
         b2 = dr.select(valid, F32(pi.prim_uv.y), 0.0)
         _store(dr, whole, _hit_records(mi, buf, consts, d, t, prim, b1, b2), t, local + dr.opaque(U32, a))
-        dr.eval(t, prim, b1, b2)  # one kernel: the trace, the records and their scatters
-        del pi, ray, o, d, maxt
-        return a, b, rays_of, (t, prim, b1, b2)
+        dr.eval(prim, b1, b2)  # one kernel: the trace, the records and their scatters
+        del pi, ray, o, d, maxt, t
+        return a, b, rays_of, (prim, b1, b2)  # kept for the chunk's leak repair (t: in whole["t"])
 
     def repair(a, b, rays_of, raw):
         # _spikes on [a, b): t > max(p, q) * (1 + ratio) in float64 for an opposite
@@ -267,7 +269,8 @@ def gbuffer(ts, view) -> GBuffer:
         if not count:
             return
         so, sd, sm = rays_of(sidx)
-        g = [*so, *sd, sm] + [dr.gather(type(c), c, sidx) for c in raw]
+        t_of = dr.gather(F32, whole["t"], sidx + dr.opaque(U32, a))  # (the chunk's t is stored there)
+        g = [*so, *sd, sm, t_of] + [dr.gather(type(c), c, sidx) for c in raw]
         dr.eval(*g)
         g = [np.array(x) for x in g]
         hits = RayHits(g[7], g[8].astype(np.int64), np.stack(g[9:11], -1).astype(np.float32))
