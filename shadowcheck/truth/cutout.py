@@ -94,9 +94,17 @@ class TruthCutouts:
         out[ok] = (1.0 - b[:, 0:1] - b[:, 1:2]) * uv[:, 0] + b[:, 0:1] * uv[:, 1] + b[:, 1:2] * uv[:, 2]
         return out
 
-    def intersect(self, ts, origins, directions, maxt, *, coherent: bool = False) -> RayHits:
+    def is_cutout(self, prim: np.ndarray) -> np.ndarray:
+        """(N,) bool: hits (prim -1: none) on a triangle of a cut-out surface."""
+        prim = np.asarray(prim)
+        return (prim >= 0) & (self.tri_cutout[np.maximum(prim, 0)] >= 0)
+
+    def intersect(self, ts, origins, directions, maxt, *, coherent: bool = False,
+                  first: RayHits | None = None) -> RayHits:
         """`TruthScene.intersect` through holes: the closest hit that is not a hole, t
-        measured from `origins` (module docstring)."""
+        measured from `origins` (module docstring). first: the first layer's opaque hits
+        of these very rays when they are known already (the Dr.Jit fast paths trace every
+        pixel's first layer and hand on the rays that met a hole): the same answer."""
         o = np.asarray(origins, np.float64).reshape(-1, 3)
         d = np.asarray(directions, np.float64).reshape(-1, 3)
         n = len(o)
@@ -111,7 +119,11 @@ class TruthCutouts:
             if active.size == 0:
                 break
             oa = o[active] + start[active, None] * d[active]
-            hits = ts.intersect(oa, d[active], np.maximum(m[active] - start[active], 0.0), coherent=coherent, opaque=True)
+            if layer == 0 and first is not None:  # every ray is active at layer 0
+                hits = first
+            else:
+                hits = ts.intersect(oa, d[active], np.maximum(m[active] - start[active], 0.0), coherent=coherent,
+                                    opaque=True)
             h = hits.hit & (m[active] > start[active])
             hole = h & self.holes(hits.prim, hits.uv)
             if layer == MAX_LAYERS:  # out of layers: the ray counts as blocked where it stands

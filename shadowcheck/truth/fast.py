@@ -280,15 +280,62 @@ def gbuffer(ts, view) -> GBuffer:
         _store(dr, whole, fix, None, sidx + dr.opaque(U32, a))
         dr.eval()
 
-    pending = None  # the chunk traced last: its spike test waits for the next chunk's ray parameters
-    for a in range(0, n, chunk):
-        done = trace(a, min(n, a + chunk))
+    def through_holes(chunks):
+        # Cut-outs (truth/cutout.py): the rays whose first hit lies on a cut-out triangle, of
+        # the whole image in pixel order (the reference's own batch), go on through the holes
+        # in `TruthCutouts.intersect` from the first layer's hits; their records and ray
+        # parameters are re-made before any spike test reads them.
+        cut = ts.cutouts
+        parts = []
+        for a, b, rays_of, raw in chunks:
+            prim = raw[0].numpy()
+            loc = np.flatnonzero(cut.is_cutout(prim))
+            if loc.size:
+                parts.append((a, rays_of, raw, loc, prim[loc]))
+        if not parts:
+            return
+        o, d, m, t0, uv, locals_ = [], [], [], [], [], []
+        for a, rays_of, raw, loc, prim in parts:
+            sel = U32(loc.astype(np.uint32))
+            so, sd, sm = rays_of(sel)
+            got = [*so, *sd, sm, dr.gather(F32, whole["t"], sel + dr.opaque(U32, a)),
+                   dr.gather(F32, raw[1], sel), dr.gather(F32, raw[2], sel)]
+            dr.eval(*got)
+            got = [np.array(x) for x in got]
+            o.append(np.stack(got[0:3], -1)), d.append(np.stack(got[3:6], -1)), m.append(got[6])
+            t0.append(got[7]), uv.append(np.stack(got[8:10], -1))
+        prim = np.concatenate([q[4] for q in parts]).astype(np.int64)
+        first = RayHits(np.concatenate(t0), prim, np.concatenate(uv).astype(np.float32))
+        final = cut.intersect(ts, np.concatenate(o), np.concatenate(d), np.concatenate(m), coherent=True, first=first)
+        start = 0
+        for a, rays_of, raw, loc, _ in parts:
+            k = slice(start, start + loc.size)
+            start += loc.size
+            sel = U32(loc.astype(np.uint32))
+            tk, pk = F32(final.t[k].astype(np.float32)), I32(final.prim[k].astype(np.int32))
+            u1, u2 = F32(final.uv[k, 0].astype(np.float32)), F32(final.uv[k, 1].astype(np.float32))
+            _store(dr, whole, _hit_records(mi, buf, consts, rays_of(sel)[1], tk, pk, u1, u2), tk,
+                   sel + dr.opaque(U32, a))
+            for arr, v in zip(raw, (pk, u1, u2)):  # the chunk's leak repair reads the final hits
+                dr.scatter(arr, v, sel)
+            dr.eval()
+
+    if ts.cutouts is None:
+        pending = None  # the chunk traced last: its spike test waits for the next chunk's ray parameters
+        for a in range(0, n, chunk):
+            done = trace(a, min(n, a + chunk))
+            if pending is not None:
+                repair(*pending)
+            pending = done
         if pending is not None:
             repair(*pending)
-        pending = done
-    if pending is not None:
-        repair(*pending)
-    del pending
+        del pending
+    else:  # every chunk first, then the holes of the whole image, then the spike tests
+        chunks = [trace(a, min(n, a + chunk)) for a in range(0, n, chunk)]
+        through_holes(chunks)
+        for done in chunks:
+            repair(*done)
+        del chunks
     dr.eval()  # every scatter done before numpy reads the arrays
     out = {k: v.numpy() for k, v in whole.items() if k != "t"}
     return GBuffer(depth=out["depth"].reshape(h, w), position=out["pos"].reshape(h, w, 3),

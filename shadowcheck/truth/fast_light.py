@@ -19,7 +19,9 @@ sum of its |terms|), so the answer does not depend on how numpy sums:
 - the spot's cos(angle) within the margin of cos(cutoff), or nan,
 - a first hit whose triangle plane passes within the margin of the
   receiver-plane tolerance, or inside it: the reference's skip loop
-  (`TruthScene._shadow_hits`) then decides, from the first trace on.
+  (`TruthScene._shadow_hits`) then decides, from the first trace on;
+- a first hit on a triangle of a cut-out surface (truth/cutout.py): the reference's
+  loop through the holes decides.
 
 Those receivers (typically well under 1 %) get the reference's own code on just
 them (`_shadow_rays_of`, `_shadow_hits`: row by row, so the same values). Then the
@@ -70,6 +72,8 @@ def _plane_buffers(ts):
         cache = dict(_buffers(ts))
         cache["v0"] = mi.Float64(np.ascontiguousarray(v0.reshape(-1)))
         cache["reach"] = mi.Float(np.ascontiguousarray(tri_reach))
+        if ts.cutouts is not None:  # per triangle: its cut-out (-1: opaque)
+            cache["cut"] = mi.Int32(np.ascontiguousarray(ts.cutouts.tri_cutout, np.int32))
         ts.__dict__["_fast_light_buffers"] = cache
     return cache
 
@@ -152,6 +156,8 @@ def _kernel(ts, kind, consts, P, N, S, m: int, whole, a: int):
             off = dr.abs((pv[0] + pv[1]) + pv[2])
             limit = (ts.shadow_ray_plane_ulps * ts.half_ulp) * dr.maximum(F64(dr.gather(F32, buf["reach"], prim, hit)), amax)
             skip = hit & (off <= limit + eps * (dr.abs(pv[0]) + dr.abs(pv[1]) + dr.abs(pv[2])))
+            if "cut" in buf:  # a first hit on a cut-out triangle: the reference's loop through its holes
+                skip |= hit & (dr.gather(I32, buf["cut"], prim, hit) >= 0)
             blocked = hit & ~skip
             t64 = F64(t)
             e = [o[c] + t64 * d[c] - p[c] for c in range(3)]

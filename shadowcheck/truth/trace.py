@@ -410,8 +410,7 @@ class TruthScene:
 
         Perspective views run in Dr.Jit kernels (`shadowcheck.truth.fast.gbuffer`,
         the same answer as `_gbuffer_numpy`, the reference, which serves the rest)."""
-        if view.kind == "perspective" and len(self.triangles) and 0 < view.width * view.height <= MAX_WAVEFRONT \
-                and self.cutouts is None:  # the kernels trace opaque triangles only
+        if view.kind == "perspective" and len(self.triangles) and 0 < view.width * view.height <= MAX_WAVEFRONT:
             from shadowcheck.truth import fast
 
             return fast.gbuffer(self, view)
@@ -468,7 +467,7 @@ class TruthScene:
             raise ValueError(f"light {light.index} ({light.name}) is an area light: use TruthScene.area_light")
         from shadowcheck.truth import fast_light
 
-        if len(self.triangles) and fast_light.applies(light) and self.cutouts is None:  # kernels: opaque only
+        if len(self.triangles) and fast_light.applies(light):  # (a first hit on a cut-out: the reference's loop)
             return fast_light.light(self, gbuffer, light)
         return self._light_numpy(gbuffer, light)
 

@@ -153,6 +153,40 @@ def test_fast_passes_are_the_numpy_references_on_every_bundled_scene(name, monke
         assert ref.covered.any()
 
 
+@pytest.mark.parametrize("name", ["fence.xml", "gltf_mask_fence.glb"])
+def test_fast_passes_see_through_cutouts_as_the_references_do(name, monkeypatch):
+    """Scenes with cut-out surfaces (a textured mask BSDF, a glTF alphaMode MASK): the
+    Dr.Jit passes trace every first layer and hand the rays that meet a cut-out triangle
+    to the reference's loop through the holes; the answer is the references' bit for bit,
+    in one chunk and in small chunks, and the holes matter (the view and the shadows
+    differ from the same scene traced opaque)."""
+    from shadowcheck.truth import fast, fast_light
+
+    scene = load_scene(str(SCENES / name))
+    with TruthScene(scene) as ts:
+        assert ts.cutouts is not None
+        view = scene.view(0).resized(160, 120)
+        ref = ts._gbuffer_numpy(view)
+        hard = [scene.light(j) for j in range(len(scene.lights)) if scene.light(j).kind != "area"]
+        refs = [ts._light_numpy(ref, li) for li in hard]
+        for gb_chunk, light_chunk in ((1 << 20, 1 << 20), (1024, 777)):
+            monkeypatch.setattr(fast, "CHUNK_PIXELS", gb_chunk)
+            monkeypatch.setattr(fast_light, "CHUNK_PIXELS", light_chunk)
+            assert_same_gbuffer(ts.gbuffer(view), ref)
+            for li, lt in zip(hard, refs):
+                got = ts.light(ref, li)
+                np.testing.assert_array_equal(got.state, lt.state)
+                np.testing.assert_array_equal(got.occluder_distance, lt.occluder_distance)
+        cutouts, ts.cutouts = ts.cutouts, None  # the same scene, every surface opaque
+        try:
+            opaque = ts._gbuffer_numpy(view)
+            opaque_light = ts._light_numpy(ref, hard[0])
+        finally:
+            ts.cutouts = cutouts
+        assert (opaque.shape_id != ref.shape_id).sum() > 100  # the camera sees through holes
+        assert (opaque_light.state != refs[0].state).sum() > 100  # and so does the light
+
+
 def test_light_fast_path_takes_float64_gbuffers_to_the_reference():
     """A G-buffer in float64 (not what GBuffer promises, but a caller may build one) is
     answered by the numpy reference on its float64 values, not rounded to float32."""
