@@ -84,8 +84,9 @@ SHADOW_RAY_MAX_SKIPS = 8
 SHADOW_RAY_END_REL = 1e-6
 _HALF_ULP = 2.0**-24  # float32 rounding error bound relative to |x|
 
-# Rays per Dr.Jit wavefront: bounds the memory of one kernel launch (about
-# 100 bytes per ray) while keeping whole images (up to 4096 x 4096) in one go.
+# Rays per Dr.Jit wavefront of `intersect` / `occluded` (the numpy reference paths): bounds
+# the memory of one kernel launch (about 100 bytes per ray). The G-buffer and light kernels
+# (fast.py, fast_light.py) run in chunks of their own, aligned with these batches.
 MAX_WAVEFRONT = 1 << 24
 
 
@@ -410,7 +411,9 @@ class TruthScene:
 
         Perspective views run in Dr.Jit kernels (`shadowcheck.truth.fast.gbuffer`,
         the same answer as `_gbuffer_numpy`, the reference, which serves the rest)."""
-        if view.kind == "perspective" and len(self.triangles) and 0 < view.width * view.height <= MAX_WAVEFRONT:
+        # any film size: the kernels run in chunks of 2^20 pixels that start where the reference's
+        # MAX_WAVEFRONT batches do, so Embree meets the same packets (an 8K film: 33 M pixels)
+        if view.kind == "perspective" and len(self.triangles) and view.width * view.height > 0:
             from shadowcheck.truth import fast
 
             return fast.gbuffer(self, view)

@@ -187,6 +187,26 @@ def test_fast_passes_see_through_cutouts_as_the_references_do(name, monkeypatch)
         assert (opaque_light.state != refs[0].state).sum() > 100  # and so does the light
 
 
+def test_films_larger_than_a_wavefront_take_the_fast_path(monkeypatch):
+    """Films of more pixels than the reference's MAX_WAVEFRONT (2^24: an 8K film has 33 M)
+    run in the kernels too, chunk by chunk, with the answer of the reference, which traces
+    them in batches of MAX_WAVEFRONT rays (here 2^12, chunks of 2^10: aligned as 2^24 and
+    2^20 are)."""
+    from shadowcheck.truth import fast, trace
+
+    monkeypatch.setattr(trace, "MAX_WAVEFRONT", 1 << 12)
+    monkeypatch.setattr(fast, "CHUNK_PIXELS", 1 << 10)
+    called = []
+    real = fast.gbuffer
+    monkeypatch.setattr(fast, "gbuffer", lambda ts, view: called.append(1) or real(ts, view))
+    scene = load_scene(str(SCENES / "spot_box_sphere.xml"))
+    with TruthScene(scene) as ts:
+        view = scene.view(0).resized(120, 90)  # 10,800 pixels: three wavefronts
+        got = ts.gbuffer(view)
+        assert called
+        assert_same_gbuffer(got, ts._gbuffer_numpy(view))
+
+
 def test_light_fast_path_takes_float64_gbuffers_to_the_reference():
     """A G-buffer in float64 (not what GBuffer promises, but a caller may build one) is
     answered by the numpy reference on its float64 values, not rounded to float32."""
