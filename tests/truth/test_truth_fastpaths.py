@@ -133,24 +133,33 @@ def test_fast_passes_are_the_numpy_references_on_every_bundled_scene(name, monke
     once in one chunk, once in chunks smaller than a row pair (chunk seams inside the
     spike test's and the neighbour test's windows)."""
     from shadowcheck.model.scene_params import from_cli
-    from shadowcheck.truth import fast, fast_light
 
     scene = load_scene(str(SCENES / name), params=from_cli(**SCENE_PARAMS.get(name, {})))
     with TruthScene(scene) as ts:
-        view = scene.view(0).resized(96, 61)
-        ref = ts._gbuffer_numpy(view)
-        hard = [scene.light(j) for j in range(len(scene.lights)) if scene.light(j).kind != "area"]
-        refs = [ts._light_numpy(ref, li) for li in hard]
-        for gb_chunk, light_chunk in ((1 << 20, 1 << 20), (256, 333)):
-            monkeypatch.setattr(fast, "CHUNK_PIXELS", gb_chunk)
-            monkeypatch.setattr(fast_light, "CHUNK_PIXELS", light_chunk)
-            if view.kind == "perspective":
-                assert_same_gbuffer(ts.gbuffer(view), ref)
-            for li, lt in zip(hard, refs):
-                got = ts.light(ref, li)
-                np.testing.assert_array_equal(got.state, lt.state)
-                np.testing.assert_array_equal(got.occluder_distance, lt.occluder_distance)
+        ref, _, _ = assert_fast_passes_are_the_references(ts, scene.view(0).resized(96, 61), (256, 333), monkeypatch)
         assert ref.covered.any()
+
+
+def assert_fast_passes_are_the_references(ts, view, small_chunks, monkeypatch):
+    """The G-buffer (perspective views) and every hard light's states and occluder distances
+    of the Dr.Jit passes against the numpy references, bit for bit, in one chunk and in
+    `small_chunks` (G-buffer, light pixels). Returns the reference G-buffer, hard lights
+    and their reference truths."""
+    from shadowcheck.truth import fast, fast_light
+
+    ref = ts._gbuffer_numpy(view)
+    hard = [li for li in ts.scene.lights if li.kind != "area"]
+    refs = [ts._light_numpy(ref, li) for li in hard]
+    for gb_chunk, light_chunk in ((1 << 20, 1 << 20), small_chunks):
+        monkeypatch.setattr(fast, "CHUNK_PIXELS", gb_chunk)
+        monkeypatch.setattr(fast_light, "CHUNK_PIXELS", light_chunk)
+        if view.kind == "perspective":
+            assert_same_gbuffer(ts.gbuffer(view), ref)
+        for li, lt in zip(hard, refs):
+            got = ts.light(ref, li)
+            np.testing.assert_array_equal(got.state, lt.state)
+            np.testing.assert_array_equal(got.occluder_distance, lt.occluder_distance)
+    return ref, hard, refs
 
 
 @pytest.mark.parametrize("name", ["fence.xml", "gltf_mask_fence.glb"])
@@ -160,23 +169,11 @@ def test_fast_passes_see_through_cutouts_as_the_references_do(name, monkeypatch)
     to the reference's loop through the holes; the answer is the references' bit for bit,
     in one chunk and in small chunks, and the holes matter (the view and the shadows
     differ from the same scene traced opaque)."""
-    from shadowcheck.truth import fast, fast_light
-
     scene = load_scene(str(SCENES / name))
     with TruthScene(scene) as ts:
         assert ts.cutouts is not None
         view = scene.view(0).resized(160, 120)
-        ref = ts._gbuffer_numpy(view)
-        hard = [scene.light(j) for j in range(len(scene.lights)) if scene.light(j).kind != "area"]
-        refs = [ts._light_numpy(ref, li) for li in hard]
-        for gb_chunk, light_chunk in ((1 << 20, 1 << 20), (1024, 777)):
-            monkeypatch.setattr(fast, "CHUNK_PIXELS", gb_chunk)
-            monkeypatch.setattr(fast_light, "CHUNK_PIXELS", light_chunk)
-            assert_same_gbuffer(ts.gbuffer(view), ref)
-            for li, lt in zip(hard, refs):
-                got = ts.light(ref, li)
-                np.testing.assert_array_equal(got.state, lt.state)
-                np.testing.assert_array_equal(got.occluder_distance, lt.occluder_distance)
+        ref, hard, refs = assert_fast_passes_are_the_references(ts, view, (1024, 777), monkeypatch)
         cutouts, ts.cutouts = ts.cutouts, None  # the same scene, every surface opaque
         try:
             opaque = ts._gbuffer_numpy(view)
