@@ -36,7 +36,8 @@ chunks of at most `chunk_rays` rays. Two implementations of one estimator:
 ones per (pixel, replicate) in one Dr.Jit kernel (a lane per (pixel, replicate),
 a loop over its rays), with the same float64 operations
 in the same order as the numpy reference `_trace_ao_numpy` (used for occlusion
-callables, the 'independent' sequence and `fast=False`): the same hash in
+callables, the 'independent' sequence and `fast=False`; in a scene with cut-outs the
+rays that meet one go through the holes in numpy, `_through_holes`): the same hash in
 UInt64, Hammersley points by bit reversal, float64 directions rounded once to
 float32, and the replicate means count / M_k and their statistics (a second, small
 kernel: numpy's float64 operations in numpy's summation order, `_replicate_stats_dr`).
@@ -53,6 +54,7 @@ from typing import Callable
 import numpy as np
 
 from shadowcheck.model.buffers import AOTruth, GBuffer
+from shadowcheck.truth.hits import RayHits
 
 # Independent Cranley-Patterson rotations per pixel (replicates of the point set).
 AO_REPLICATES = 8
@@ -243,12 +245,14 @@ def trace_ao(
     if not (isinstance(samples, (int, np.integer)) and samples >= 1):
         raise ValueError(f"samples {samples}: must be an integer >= 1")
     mi_scene = None  # what the Dr.Jit path traces
+    through = None  # a TruthScene with cut-outs: its rays that meet one go through the holes in numpy
     if hasattr(target, "occluded") and hasattr(target, "scale"):  # a TruthScene
         occluded = target.occluded
         if extent is None:
             extent = float(target.scale)
-        if len(getattr(target, "triangles", ())) and hasattr(target, "mi_scene") and getattr(target, "cutouts", None) is None:
+        if len(getattr(target, "triangles", ())) and hasattr(target, "mi_scene"):
             mi_scene = target.mi_scene
+            through = target if getattr(target, "cutouts", None) is not None else None
     elif hasattr(target, "ray_test"):
         occluded = mitsuba_occluder(target)
         if extent is None:
@@ -260,7 +264,8 @@ def trace_ao(
             raise ValueError("extent is required when target is an occlusion callable")
     eps = ray_epsilon(extent)
     if fast and sequence == "stratified" and mi_scene is not None:
-        return _trace_ao_drjit(mi_scene, gb, radius=radius, samples=samples, seed=seed, eps=eps, chunk_rays=chunk_rays)
+        return _trace_ao_drjit(mi_scene, gb, radius=radius, samples=samples, seed=seed, eps=eps, chunk_rays=chunk_rays,
+                               through=through)
     return _trace_ao_numpy(occluded, gb, radius=radius, samples=samples, seed=seed, eps=eps, sequence=sequence,
                            chunk_rays=chunk_rays)
 
@@ -378,7 +383,31 @@ def _reverse_bits32(v):
     return (v >> 16) | (v << 16)
 
 
-def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_rays) -> AOTruth:
+def _through_holes(mi, ts, seen, counter, kept, o, samples: int, sizes: list[int], radius: float):
+    """The chunk's rays set aside on cut-out triangles (`_trace_ao_drjit`), in the reference's
+    ray order, through the holes (`TruthCutouts.intersect` from their first hits, as
+    `TruthScene.occluded` answers the reference); their lanes' counts gain the unoccluded."""
+    n = int(counter.numpy()[0])
+    if n == 0:
+        return seen
+    key = kept["key"].numpy()[:n].astype(np.int64)
+    order = np.argsort(key)  # the slots' order varies from run to run; the reference's does not
+    key = key[order]
+    d = kept["d"].numpy()[:3 * n].reshape(n, 3)[order]
+    first = RayHits(kept["t"].numpy()[:n][order], kept["prim"].numpy()[:n][order].astype(np.int64),
+                    kept["uv"].numpy()[:2 * n].reshape(n, 2)[order])
+    pixel, sample = key // samples, key % samples
+    origins = np.stack([np.asarray(c.numpy()) for c in (o.x, o.y, o.z)], -1)  # per lane (pixel, replicate)
+    K = len(sizes)
+    replicate = np.searchsorted(np.cumsum(sizes), sample, side="right")
+    lane = pixel * K + replicate
+    final = ts.cutouts.intersect(ts, origins[lane], d, radius, first=first)
+    counts = seen.numpy().astype(np.int64)
+    np.add.at(counts, lane, (~final.hit).astype(np.int64))
+    return mi.UInt32(counts.astype(np.uint32))
+
+
+def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_rays, through=None) -> AOTruth:
     """`trace_ao` ('stratified') with rays made, traced and counted in one Dr.Jit kernel.
 
     One lane per (pixel p, replicate k) of a chunk, lane = p * K + k: it makes what its
@@ -391,6 +420,13 @@ def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_
     numpy's mean of the 0/1 visibilities, and the replicate statistics are numpy's
     (`_replicate_stats_dr`). (The per-ray form, one lane per ray with a scatter-add of the
     counts, made the shared values once per ray: ~20 % slower end to end.)
+
+    through: a TruthScene with cut-outs (truth/cutout.py). Its rays are then traced for
+    their closest hit: none is unoccluded, one on an opaque triangle occluded, and one on a
+    cut-out triangle is set aside (its key, direction and hit) and, after the chunk, goes
+    through the holes in `TruthCutouts.intersect(..., first=...)` with the others of its
+    chunk in the reference's ray order (pixel, then sample), the numpy reference's own batch;
+    the unoccluded ones are added to their lanes' counts.
     """
     import drjit as dr
 
@@ -457,6 +493,18 @@ def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_
         o = mi.Point3f(F32(px + eps_d * nx), F32(py + eps_d * ny), F32(pz + eps_d * nz))
         maxt = F32(maxt_d)
 
+        if through is not None:
+            cut_d = through.__dict__.get("_ao_cut_buffer")
+            if cut_d is None:  # per triangle: its cut-out (-1: opaque)
+                cut_d = mi.Int32(np.ascontiguousarray(through.cutouts.tri_cutout, np.int32))
+                through.__dict__["_ao_cut_buffer"] = cut_d
+            slots = count * samples  # at most every ray of the chunk (pages are touched only when written)
+            counter = dr.zeros(U32, 1)
+            kept = {"key": dr.empty(U32, slots), "d": dr.empty(F32, 3 * slots), "t": dr.empty(F32, slots),
+                    "prim": dr.empty(mi.Int32, slots), "uv": dr.empty(F32, 2 * slots)}
+            first_sample = dr.gather(U32, U32(np.cumsum([0] + sizes[:-1]).astype(np.uint32)), k)
+            dr.eval(o)  # the lanes' origins, read back for the rays set aside
+
         def ray_j(j, seen):
             # sample_square: Hammersley ((j + 1/2) / M_k, radical_inverse_2(j)) + rotation, mod 1
             u1 = (F64(j) + 0.5) / m + rot1
@@ -471,11 +519,25 @@ def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_
                             F32(lx * tz + ly * bz + lz * nz))
             ray = mi.Ray3f(o, d)
             ray.maxt = maxt
-            hit = mi_scene.ray_test(ray)
-            return j + 1, seen + dr.select(hit, U32(0), U32(1))
+            if through is None:
+                hit = mi_scene.ray_test(ray)
+                return j + 1, seen + dr.select(hit, U32(0), U32(1))
+            pi = mi_scene.ray_intersect_preliminary(ray, coherent=mi.Bool(False))
+            hit = dr.isfinite(pi.t)
+            prim = dr.select(hit, mi.Int32(pi.prim_index), -1)
+            aside = hit & (dr.gather(mi.Int32, cut_d, U32(dr.select(hit, prim, 0)), hit) >= 0)
+            at = dr.scatter_inc(counter, U32(0), aside)
+            dr.scatter(kept["key"], p * samples + first_sample + j, at, aside)  # the reference's ray index
+            dr.scatter(kept["d"], d, at, aside)
+            dr.scatter(kept["t"], F32(pi.t), at, aside)
+            dr.scatter(kept["prim"], prim, at, aside)
+            dr.scatter(kept["uv"], mi.Point2f(pi.prim_uv), at, aside)
+            return j + 1, seen + dr.select(hit, U32(0), U32(1))  # set aside: occluded until numpy says
 
         _, seen = dr.while_loop(state=(U32(0), dr.zeros(U32, count * K)), cond=lambda j, seen: j < m_u, body=ray_j)
         dr.eval(seen)
+        if through is not None:
+            seen = _through_holes(mi, through, seen, counter, kept, o, samples, sizes, float(radius))
         if K >= 2:
             ao_d, se_d = _replicate_stats_dr(mi, seen, sizes, count)
             ao_flat[idx] = ao_d.numpy()

@@ -13,8 +13,12 @@ Every query of the truth goes through it: primary rays (the camera sees through
 holes), shadow rays (light passes through them; `TruthScene._shadow_hits` adds its
 receiver-plane skips around it), the any-hit `occluded` of AO and of the area-light
 truth (answered by this closest-hit loop), and the leak repair's twin rays. The Dr.Jit
-fast paths (`fast.py`, `fast_light.py`, the AO and area kernels) trace opaque
-triangles only, so a scene with cut-outs takes the numpy reference paths.
+G-buffer, hard-light and AO passes (`fast.py`, `fast_light.py`, `ao.py`) trace every
+ray's first layer (opaque) themselves and hand the rays whose first hit lies on a
+cut-out triangle to this loop (`intersect(..., first=...)` for primary and AO rays, in
+the reference's own batches; the reference's own code for shadow rays); the area-light
+kernel traces opaque triangles only, so that pass takes its numpy reference in a scene
+with cut-outs.
 
 Stepping past a hole: the next query starts HOLE_STEP_ULPS float32 half-ulps of the
 hit's largest coordinate beyond it (far below any geometry detail; a re-hit of the

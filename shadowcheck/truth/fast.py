@@ -17,7 +17,10 @@ spike test) is read back, chunk by chunk (`CHUNK_PIXELS`: the working set does n
 grow with the film). View constants are opaque, so one
 compiled kernel serves every view. tests/truth/test_truth_fastpaths.py compares the
 result with the reference array for array (bit-identical on the test scenes).
-Perspective views only; `gbuffer` uses the reference for the others.
+Perspective views only; `gbuffer` uses the reference for the others. In a scene with
+cut-outs every chunk is traced first, then the rays whose first hit lies on a cut-out
+triangle go through the holes in the reference's loop (one batch for the whole image,
+as the reference has it), then the spike tests run.
 """
 
 from __future__ import annotations

@@ -184,6 +184,29 @@ def test_fast_passes_see_through_cutouts_as_the_references_do(name, monkeypatch)
         assert (opaque_light.state != refs[0].state).sum() > 100  # and so does the light
 
 
+@pytest.mark.parametrize("name", ["fence.xml", "gltf_mask_fence.glb"])
+def test_ao_fast_path_sees_through_cutouts_as_the_reference_does(name):
+    """AO of scenes with cut-outs: the kernel traces each ray's closest hit and sets aside
+    the rays whose hit lies on a cut-out triangle, which go through the holes after their
+    chunk; the AO and stderr are the numpy reference's bit for bit (several sample counts,
+    small chunks), and the holes matter (the same scene traced opaque differs)."""
+    scene = load_scene(str(SCENES / name))
+    with TruthScene(scene) as ts:
+        gb = ts.gbuffer(scene.view(0).resized(96, 72))
+        radius = 0.3 * ts.scale
+        for samples, seed, chunk in ((64, 0, tao.AO_CHUNK_RAYS), (13, 4, tao.AO_CHUNK_RAYS), (24, 2, 1000)):
+            fast = tao.trace_ao(ts, gb, radius=radius, samples=samples, seed=seed, chunk_rays=chunk)
+            ref = tao.trace_ao(ts, gb, radius=radius, samples=samples, seed=seed, chunk_rays=chunk, fast=False)
+            assert_same_ao(fast, ref)
+        cutouts, ts.cutouts = ts.cutouts, None  # every surface opaque: the Dr.Jit path with ray_test
+        try:
+            opaque = tao.trace_ao(ts, gb, radius=radius, samples=64, seed=0)
+        finally:
+            ts.cutouts = cutouts
+        seen_through = np.isfinite(ref.ao) & (opaque.ao != tao.trace_ao(ts, gb, radius=radius, samples=64, seed=0).ao)
+        assert seen_through.sum() > 100
+
+
 def test_films_larger_than_a_wavefront_take_the_fast_path(monkeypatch):
     """Films of more pixels than the reference's MAX_WAVEFRONT (2^24: an 8K film has 33 M)
     run in the kernels too, chunk by chunk, with the answer of the reference, which traces
