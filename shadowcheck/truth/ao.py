@@ -494,10 +494,9 @@ def _trace_ao_drjit(mi_scene, gb: GBuffer, *, radius, samples, seed, eps, chunk_
         maxt = F32(maxt_d)
 
         if through is not None:
-            cut_d = through.__dict__.get("_ao_cut_buffer")
-            if cut_d is None:  # per triangle: its cut-out (-1: opaque)
-                cut_d = mi.Int32(np.ascontiguousarray(through.cutouts.tri_cutout, np.int32))
-                through.__dict__["_ao_cut_buffer"] = cut_d
+            from shadowcheck.truth.fast import _buffers
+
+            cut_d = _buffers(through)["cut"]  # per triangle: its cut-out (-1: opaque)
             slots = count * samples  # at most every ray of the chunk (pages are touched only when written)
             counter = dr.zeros(U32, 1)
             kept = {"key": dr.empty(U32, slots), "d": dr.empty(F32, 3 * slots), "t": dr.empty(F32, slots),

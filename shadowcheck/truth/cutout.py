@@ -92,7 +92,7 @@ class TruthCutouts:
     def uv_at(self, prim: np.ndarray, bary: np.ndarray) -> np.ndarray:
         """(N, 2) float64 texture coordinates of hits on cut-out triangles (nan elsewhere)."""
         out = np.full((len(prim), 2), np.nan)
-        ok = (prim >= 0) & (self.tri_cutout[np.maximum(prim, 0)] >= 0)
+        ok = self.is_cutout(prim)
         uv = self.corner_uv[self.row[prim[ok]]]
         b = bary[ok].astype(np.float64)
         out[ok] = (1.0 - b[:, 0:1] - b[:, 1:2]) * uv[:, 0] + b[:, 0:1] * uv[:, 1] + b[:, 1:2] * uv[:, 2]

@@ -35,7 +35,9 @@ PROBE_ROWS = 3
 
 
 def _buffers(ts):
-    """Per-TruthScene Dr.Jit copies of the triangles, face normals and shape ids."""
+    """Per-TruthScene Dr.Jit copies of the triangles, face normals and shape ids, and in a
+    scene with cut-outs each triangle's cut-out ("cut", -1: opaque; the light and AO kernels
+    set aside the rays that hit one)."""
     cache = ts.__dict__.get("_fast_buffers")
     if cache is None:
         mi = ts.mitsuba
@@ -44,6 +46,8 @@ def _buffers(ts):
             "nrm": mi.Float64(np.ascontiguousarray(ts.face_normals.reshape(-1))),
             "ids": mi.Int32(np.ascontiguousarray(ts.shape_ids)),
         }
+        if ts.cutouts is not None:
+            cache["cut"] = mi.Int32(np.ascontiguousarray(ts.cutouts.tri_cutout, np.int32))
         ts.__dict__["_fast_buffers"] = cache
     return cache
 
@@ -65,29 +69,45 @@ def _view_constants(ts, view):
     return ts.mitsuba.Float64(np.asarray(vals, np.float64))
 
 
-def _perspective_rays(ts, view, rows_idx, fused, consts=None):
+def _film_tables(ts, view, consts):
+    """The film-plane x of each column and y of each row (evaluated Float64 arrays), with
+    camera.primary_rays' operations. lx depends on the column only, ly on the row only:
+    these tables spare each ray two float64 divisions, which cost as much as the rest of
+    its set-up."""
+    import drjit as dr
+
+    mi = ts.mitsuba
+    F64, U32 = mi.Float64, mi.UInt32
+
+    def cst(k):
+        return dr.gather(F64, consts, U32(k))
+
+    tx, ty, ox, oy, wf, hf = (cst(12 + k) for k in range(6))
+    col, row = F64(dr.arange(U32, view.width)), F64(dr.arange(U32, view.height))
+    lx_of = (1.0 - 2.0 * ((col + 0.5) / wf + ox)) * tx
+    ly_of = (1.0 - 2.0 * ((row + 0.5) / hf + oy)) * ty
+    dr.eval(lx_of, ly_of)
+    return lx_of, ly_of
+
+
+def _perspective_rays(ts, view, rows_idx, fused, consts=None, tables=None):
     """float64 rays (o, d, maxt) of the given flat pixel indices (UInt32), as
-    camera.primary_rays + gbuffer compute them: o = eye + d t_min, maxt = t_max - t_min."""
+    camera.primary_rays + gbuffer compute them: o = eye + d t_min, maxt = t_max - t_min.
+    tables: the view's `_film_tables` (made here when not given)."""
     import drjit as dr
 
     mi = ts.mitsuba
     F64, U32 = mi.Float64, mi.UInt32
     if consts is None:
         consts = _view_constants(ts, view)
+    lx_of, ly_of = tables if tables is not None else _film_tables(ts, view, consts)
 
     def cst(k):
         return dr.gather(F64, consts, U32(k))
 
     m = [[cst(4 * r + c) for c in range(3)] for r in range(3)]
     eye = [cst(4 * r + 3) for r in range(3)]
-    tx, ty, ox, oy, wf, hf, near, far = (cst(12 + k) for k in range(8))
-    # lx depends on the column only, ly on the row only: tables of the film's columns
-    # and rows (the same operations on the same values) spare each ray two float64
-    # divisions, which cost as much as the rest of its set-up
-    col, row = F64(dr.arange(U32, view.width)), F64(dr.arange(U32, view.height))
-    lx_of = (1.0 - 2.0 * ((col + 0.5) / wf + ox)) * tx
-    ly_of = (1.0 - 2.0 * ((row + 0.5) / hf + oy)) * ty
-    dr.eval(lx_of, ly_of)
+    wf, near, far = cst(16), cst(18), cst(19)
     # row and column without an integer division (AVX has none: it runs lane by lane):
     # (index + 1/2) / width lies at least 1/(2 width) from an integer, and the product
     # with the rounded reciprocal is within 2^-51 (index + 1) / width of it
@@ -107,7 +127,7 @@ def _perspective_rays(ts, view, rows_idx, fused, consts=None):
 _FORMS = [True, False]  # the form that matched last is tried first
 
 
-def _pick_ray_form(ts, view, consts=None):
+def _pick_ray_form(ts, view, consts=None, tables=None):
     """True/False: the fused/plain form reproduces camera.primary_rays bit for bit on
     probe rows; None: neither does (then numpy's rays are uploaded)."""
     import drjit as dr
@@ -121,7 +141,7 @@ def _pick_ray_form(ts, view, consts=None):
     ref_m = (t_max - t_min).reshape(-1)
     flat = (rows[:, None] * w + np.arange(w)[None, :]).reshape(-1).astype(np.uint32)
     for fused in list(_FORMS):
-        o, d, maxt = _perspective_rays(ts, view, mi.UInt32(flat), fused, consts)
+        o, d, maxt = _perspective_rays(ts, view, mi.UInt32(flat), fused, consts, tables)
         dr.eval(o, d, maxt)
         same = (np.array_equal(np.stack([np.array(c) for c in o], -1), ref_o)
                 and np.array_equal(np.stack([np.array(c) for c in d], -1), ref_d)
@@ -206,7 +226,8 @@ def gbuffer(ts, view) -> GBuffer:
     n = h * w
     buf = _buffers(ts)
     consts = _view_constants(ts, view)
-    form = _pick_ray_form(ts, view, consts)
+    tables = _film_tables(ts, view, consts)  # once per view, not per chunk
+    form = _pick_ray_form(ts, view, consts, tables)
     # a power of two, and more than the two rows the spike test reads around a pixel
     chunk = 1 << (max(int(CHUNK_PIXELS), 2 * (w + 1)) - 1).bit_length()
     # every pixel is written by its chunk's kernel; t: ray parameters, for the spike test
@@ -233,7 +254,7 @@ def gbuffer(ts, view) -> GBuffer:
             base = dr.opaque(U32, a)  # opaque: one compiled kernel for every chunk
 
             def rays_of(sel):  # recomputed (the same operations, so the same values)
-                return _perspective_rays(ts, view, sel + base, form, consts)
+                return _perspective_rays(ts, view, sel + base, form, consts, tables)
 
         local = dr.arange(U32, b - a)
         o, d, maxt = rays_of(local)
@@ -289,36 +310,33 @@ def gbuffer(ts, view) -> GBuffer:
         # in `TruthCutouts.intersect` from the first layer's hits; their records and ray
         # parameters are re-made before any spike test reads them.
         cut = ts.cutouts
-        parts = []
+        parts = []  # per chunk with such rays: (a, raw, their indices into it, their float64 directions)
+        o, d, m, t0, prim, uv = [], [], [], [], [], []
         for a, b, rays_of, raw in chunks:
-            prim = raw[0].numpy()
-            loc = np.flatnonzero(cut.is_cutout(prim))
-            if loc.size:
-                parts.append((a, rays_of, raw, loc, prim[loc]))
-        if not parts:
-            return
-        o, d, m, t0, uv, locals_ = [], [], [], [], [], []
-        for a, rays_of, raw, loc, prim in parts:
+            p = raw[0].numpy()
+            loc = np.flatnonzero(cut.is_cutout(p))
+            if not loc.size:
+                continue
             sel = U32(loc.astype(np.uint32))
             so, sd, sm = rays_of(sel)
             got = [*so, *sd, sm, dr.gather(F32, whole["t"], sel + dr.opaque(U32, a)),
                    dr.gather(F32, raw[1], sel), dr.gather(F32, raw[2], sel)]
             dr.eval(*got)
+            parts.append((a, raw, sel, got[3:6]))
             got = [np.array(x) for x in got]
             o.append(np.stack(got[0:3], -1)), d.append(np.stack(got[3:6], -1)), m.append(got[6])
-            t0.append(got[7]), uv.append(np.stack(got[8:10], -1))
-        prim = np.concatenate([q[4] for q in parts]).astype(np.int64)
-        first = RayHits(np.concatenate(t0), prim, np.concatenate(uv).astype(np.float32))
+            t0.append(got[7]), prim.append(p[loc]), uv.append(np.stack(got[8:10], -1))
+        if not parts:
+            return
+        first = RayHits(np.concatenate(t0), np.concatenate(prim).astype(np.int64), np.concatenate(uv).astype(np.float32))
         final = cut.intersect(ts, np.concatenate(o), np.concatenate(d), np.concatenate(m), coherent=True, first=first)
         start = 0
-        for a, rays_of, raw, loc, _ in parts:
-            k = slice(start, start + loc.size)
-            start += loc.size
-            sel = U32(loc.astype(np.uint32))
+        for a, raw, sel, sd in parts:
+            k = slice(start, start + dr.width(sel))
+            start += dr.width(sel)
             tk, pk = F32(final.t[k].astype(np.float32)), I32(final.prim[k].astype(np.int32))
             u1, u2 = F32(final.uv[k, 0].astype(np.float32)), F32(final.uv[k, 1].astype(np.float32))
-            _store(dr, whole, _hit_records(mi, buf, consts, rays_of(sel)[1], tk, pk, u1, u2), tk,
-                   sel + dr.opaque(U32, a))
+            _store(dr, whole, _hit_records(mi, buf, consts, sd, tk, pk, u1, u2), tk, sel + dr.opaque(U32, a))
             for arr, v in zip(raw, (pk, u1, u2)):  # the chunk's leak repair reads the final hits
                 dr.scatter(arr, v, sel)
             dr.eval()

@@ -72,8 +72,6 @@ def _plane_buffers(ts):
         cache = dict(_buffers(ts))
         cache["v0"] = mi.Float64(np.ascontiguousarray(v0.reshape(-1)))
         cache["reach"] = mi.Float(np.ascontiguousarray(tri_reach))
-        if ts.cutouts is not None:  # per triangle: its cut-out (-1: opaque)
-            cache["cut"] = mi.Int32(np.ascontiguousarray(ts.cutouts.tri_cutout, np.int32))
         ts.__dict__["_fast_light_buffers"] = cache
     return cache
 
