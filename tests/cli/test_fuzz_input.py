@@ -161,6 +161,17 @@ def check_outcome(code, stderr: str, context: str) -> None:
         assert not bad, f"exit 0 with stray stderr: {context}\n{stderr}"
 
 
+def run_and_check(args, capfd, outputs, context: str) -> None:
+    """Run the CLI in process on args, check its outcome (`check_outcome`), and after a
+    refusal (exit 2) that none of `outputs` was written."""
+    capfd.readouterr()
+    code = run_in_process(args)
+    err = capfd.readouterr().err
+    check_outcome(code, err, f"args {args}\n--- scene ---\n{context}")
+    if code == 2:
+        assert not any(o.exists() for o in outputs), "a failed run wrote its output"
+
+
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory):
     d = tmp_path_factory.mktemp("fuzz")
@@ -207,12 +218,7 @@ def test_mutated_scenes_and_options_never_crash(workdir, capfd, data, options, c
         args += [x for opt in options for x in opt] + ["--json", str(out)]
         if images and data.draw(st.integers(0, 3)) == 0:
             args += ["--out", str(workdir / "out")]
-    capfd.readouterr()
-    code = run_in_process(args)
-    err = capfd.readouterr().err
-    check_outcome(code, err, f"args {args}\n--- scene ---\n{text}")
-    if code == 2:
-        assert not out.exists() and not (workdir / "out").exists(), "a failed run wrote its output"
+    run_and_check(args, capfd, (out, workdir / "out"), text)
 
 
 def test_mutated_scenes_in_subprocesses(workdir):
@@ -331,12 +337,7 @@ def test_mutated_gltf_never_crashes(workdir, capfd, data, container, command, ba
             "--out" if command == "truth" else "--json", str(out)]
     if command == "compare":
         args += ["--resolution", "64"]
-    capfd.readouterr()
-    code = run_in_process(args)
-    err = capfd.readouterr().err
-    check_outcome(code, err, f"args {args}\n--- scene ---\n{json.dumps(doc)[:3000]}")
-    if code == 2:
-        assert not out.exists(), "a failed run wrote its output"
+    run_and_check(args, capfd, (out,), json.dumps(doc)[:3000])
 
 
 # ----------------------------------------------------------------------------- scenes as they come (issue 15)
@@ -415,9 +416,4 @@ def test_mutated_real_scenes_and_scene_flags_never_crash(workdir, capfd, data, f
     out.unlink(missing_ok=True)
     args = ["compare", str(scene), *[x for f in flags for x in f], *TINY, "--reference", str(workdir / "ref"),
             "--json", str(out)]
-    capfd.readouterr()
-    code = run_in_process(args)
-    err = capfd.readouterr().err
-    check_outcome(code, err, f"args {args}\n--- scene ---\n{text}")
-    if code == 2:
-        assert not out.exists(), "a failed run wrote its output"
+    run_and_check(args, capfd, (out,), text)
